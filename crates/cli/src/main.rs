@@ -1,0 +1,66 @@
+//! The `jungck` command.
+
+mod args;
+mod numbers;
+mod orbit_cmd;
+mod paper_cmd;
+mod report;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Jungck–Ishikawa fractals: orbits, fixed points, renders and deep zooms of the iteration
+/// schemes of fixed-point theory applied to T(z) = z^n + c.
+#[derive(Parser, Debug)]
+#[command(name = "jungck", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Compute one orbit x_0 = z0, x_k+1 = F(x_k) in f32, f64 or MPFR (default: the paper's
+    /// quadratic Table 1).
+    Orbit(orbit_cmd::OrbitArgs),
+    /// Regenerate the seed paper's tables beside our values, with plots.
+    Paper(paper_cmd::PaperArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            // One line: what was wrong and what is allowed. The usage hint clap appends is
+            // available through --help.
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("error: invalid arguments");
+            eprintln!("{first}");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match &cli.command {
+        Command::Orbit(a) => orbit_cmd::run(a),
+        Command::Paper(a) => paper_cmd::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<args::UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+    }
+}

@@ -1,0 +1,25 @@
+//! The mathematics of jungck, written once over a generic real type.
+//!
+//! - [`real::Real`]: the number-type trait (`f32`, `f64` here; MPFR in `jungck-mpfr`).
+//! - [`complex::Cx`]: complex numbers over it, allocation-free.
+//! - [`scheme`]: `T(z) = z^n + c` and the ten iteration schemes as register programs.
+//! - [`escape`]: proven escape radii.
+//! - [`orbit`]: orbits with escape and convergence detection.
+//! - [`decimal`]: exact decimal and complex literals, the paper's notation.
+//! - [`paper`]: the seed paper's orbit tables as printed.
+//!
+//! This crate never depends on rug (see `docs/ARCHITECTURE.md`).
+
+pub mod complex;
+pub mod decimal;
+pub mod escape;
+pub mod orbit;
+pub mod paper;
+pub mod params;
+pub mod real;
+pub mod scheme;
+
+pub use complex::Cx;
+pub use decimal::{ComplexDecimal, Decimal, NumberError};
+pub use params::{ParamError, SchemeKind, SchemeParams};
+pub use real::Real;
