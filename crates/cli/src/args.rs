@@ -25,11 +25,13 @@ pub const MAX_ITERATIONS: u64 = 100_000_000;
 pub const MAX_DIGITS: u32 = 1_000_000;
 
 pub fn parse_complex(s: &str) -> Result<ComplexDecimal, String> {
-    s.parse().map_err(|e: jungck_core::NumberError| e.to_string())
+    s.parse()
+        .map_err(|e: jungck_core::NumberError| e.to_string())
 }
 
 pub fn parse_decimal(s: &str) -> Result<Decimal, String> {
-    s.parse().map_err(|e: jungck_core::NumberError| e.to_string())
+    s.parse()
+        .map_err(|e: jungck_core::NumberError| e.to_string())
 }
 
 fn weight(name: &'static str, s: &str) -> Result<Decimal, String> {
@@ -49,12 +51,7 @@ pub fn parse_gamma(s: &str) -> Result<Decimal, String> {
 }
 
 pub fn parse_degree(s: &str) -> Result<u32, String> {
-    let allowed = || {
-        check_degree(0)
-            .err()
-            .map(|e| e.allowed)
-            .unwrap_or_default()
-    };
+    let allowed = || check_degree(0).err().map(|e| e.allowed).unwrap_or_default();
     let n: u32 = s.trim().parse().map_err(|_| allowed())?;
     check_degree(n).map_err(|e| e.allowed)?;
     Ok(n)
@@ -132,7 +129,9 @@ impl SchemeArgs {
             self.beta.clone(),
             self.gamma.clone(),
         )?;
-        if self.scheme != SchemeKind::JungckIshikawa && !(self.s == ComplexDecimal::real(Decimal::one()) && self.t.is_zero()) {
+        if self.scheme != SchemeKind::JungckIshikawa
+            && !(self.s == ComplexDecimal::real(Decimal::one()) && self.t.is_zero())
+        {
             return Err(UsageError(format!(
                 "--jungck-s and --jungck-t apply only to --scheme jungck-ishikawa, not {}",
                 self.scheme

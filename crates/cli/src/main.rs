@@ -22,7 +22,7 @@ struct Cli {
 enum Command {
     /// Compute one orbit x_0 = z0, x_k+1 = F(x_k) in f32, f64 or MPFR (default: the paper's
     /// quadratic Table 1).
-    Orbit(orbit_cmd::OrbitArgs),
+    Orbit(Box<orbit_cmd::OrbitArgs>),
     /// Regenerate the seed paper's tables beside our values, with plots.
     Paper(paper_cmd::PaperArgs),
 }
@@ -32,7 +32,12 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
                 let _ = e.print();
                 return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
                     ExitCode::from(2)

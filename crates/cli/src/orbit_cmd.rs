@@ -1,6 +1,8 @@
 //! `jungck orbit`: one orbit, printed as a table, CSV or JSON, optionally plotted.
 
-use crate::args::{Format, PrecisionArgs, SchemeArgs, UsageError, parse_complex, parse_iterations, parse_positive};
+use crate::args::{
+    Format, PrecisionArgs, SchemeArgs, UsageError, parse_complex, parse_iterations, parse_positive,
+};
 use crate::numbers::{WithReal, with_real};
 use crate::report::{OrbitReport, orbit_report};
 use anyhow::Result;
@@ -98,7 +100,7 @@ pub fn run(args: &OrbitArgs) -> Result<()> {
         .into());
     }
     for path in args.out.iter().chain(args.plot.iter()) {
-        jungck_render::check_writable(path)?;
+        jungck_render::check_writable(path).map_err(|e| UsageError(e.to_string()))?;
     }
     let report = with_real(
         nt,

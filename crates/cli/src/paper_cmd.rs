@@ -86,12 +86,22 @@ fn plot(t: &TableResult) -> LinePlot {
     let ours = t
         .mpfr
         .iter()
-        .map(|r| ((r.row - 1) as f64, r.exact_re.parse::<f64>().unwrap_or(f64::NAN).abs()))
+        .map(|r| {
+            (
+                (r.row - 1) as f64,
+                r.exact_re.parse::<f64>().unwrap_or(f64::NAN).abs(),
+            )
+        })
         .collect();
     let printed = t
         .mpfr
         .iter()
-        .map(|r| ((r.row - 1) as f64, r.printed.parse::<f64>().unwrap_or(f64::NAN)))
+        .map(|r| {
+            (
+                (r.row - 1) as f64,
+                r.printed.parse::<f64>().unwrap_or(f64::NAN),
+            )
+        })
         .collect();
     LinePlot {
         title: format!("{}: |Re x_k| (blue) and the paper (red)", t.table.id),
@@ -138,7 +148,10 @@ pub fn run(args: &PaperArgs) -> Result<()> {
          | table | rows | match the paper | match plain truncation | f64 = MPFR |\n\
          |---|---:|---:|---:|:---:|\n",
     );
-    println!("{:<16} {:>5} {:>8} {:>10} {:>6}", "table", "rows", "match", "truncated", "f64");
+    println!(
+        "{:<16} {:>5} {:>8} {:>10} {:>6}",
+        "table", "rows", "match", "truncated", "f64"
+    );
     for t in &results {
         let id = t.table.id;
         write(&dir.join(format!("{id}.md")), &markdown(t, args.precision))?;
@@ -148,7 +161,10 @@ pub fn run(args: &PaperArgs) -> Result<()> {
         let tr = t.mpfr.iter().filter(|r| r.truncated == r.printed).count();
         let n = t.mpfr.len();
         let f = if t.f64_agrees { "yes" } else { "no" };
-        let _ = writeln!(summary, "| [{id}](tables/{id}.md) | {n} | {ok} | {tr} | {f} |");
+        let _ = writeln!(
+            summary,
+            "| [{id}](tables/{id}.md) | {n} | {ok} | {tr} | {f} |"
+        );
         println!("{id:<16} {n:>5} {ok:>8} {tr:>10} {f:>6}");
     }
     summary.push_str(

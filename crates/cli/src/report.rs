@@ -1,11 +1,11 @@
 //! Orbits turned into text: every number printed with all the digits of its type.
 
+use jungck_core::SchemeParams;
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
-use jungck_core::paper::{printed_form, typed_form};
 use jungck_core::orbit::{OrbitOptions, Outcome, orbit};
+use jungck_core::paper::{printed_form, typed_form};
 use jungck_core::real::Real;
-use jungck_core::SchemeParams;
 use jungck_render::plot::{LinePlot, Series};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -142,11 +142,19 @@ impl OrbitReport {
             let _ = writeln!(out, "# {line}");
         }
         let w = self.digits + 8;
-        let mut head = format!("{:>6}  {:>w$}  {:>w$}  {:>w$}  {:>10}", "k", "Re x_k", "Im x_k", "|x_k|", "|Re x_k|");
+        let mut head = format!(
+            "{:>6}  {:>w$}  {:>w$}  {:>w$}  {:>10}",
+            "k", "Re x_k", "Im x_k", "|x_k|", "|Re x_k|"
+        );
         let nst = self.rows.iter().map(|r| r.stages.len()).max().unwrap_or(0);
         if stages {
             for name in &STAGE_NAMES[..nst] {
-                let _ = write!(head, "  {:>w$}  {:>w$}", format!("Re {name}_k"), format!("Im {name}_k"));
+                let _ = write!(
+                    head,
+                    "  {:>w$}  {:>w$}",
+                    format!("Re {name}_k"),
+                    format!("Im {name}_k")
+                );
             }
         }
         let _ = writeln!(out, "{head}");
@@ -194,7 +202,8 @@ impl OrbitReport {
             .rows
             .iter()
             .map(|r| {
-                let mut v = json!({"k": r.k, "re": r.re, "im": r.im, "abs": r.abs, "abs_re": r.abs_re});
+                let mut v =
+                    json!({"k": r.k, "re": r.re, "im": r.im, "abs": r.abs, "abs_re": r.abs_re});
                 for (name, re, im) in &r.stages {
                     v[*name] = json!({"re": re, "im": im});
                 }
@@ -225,7 +234,10 @@ impl OrbitReport {
 
     pub fn plot(&self) -> LinePlot {
         LinePlot {
-            title: format!("|x_k|, {} n={} c={}", self.params.kind, self.params.n, self.c),
+            title: format!(
+                "|x_k|, {} n={} c={}",
+                self.params.kind, self.params.n, self.c
+            ),
             x_label: "k".into(),
             y_label: "|x_k|".into(),
             series: vec![Series {

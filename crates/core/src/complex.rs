@@ -170,7 +170,10 @@ mod tests {
             for _ in 0..n {
                 q.mul_assign(&z, &mut s);
             }
-            assert!((p.re - q.re).abs() < 1e-15 && (p.im - q.im).abs() < 1e-15, "n = {n}");
+            assert!(
+                (p.re - q.re).abs() < 1e-15 && (p.im - q.im).abs() < 1e-15,
+                "n = {n}"
+            );
         }
     }
 

@@ -146,7 +146,12 @@ impl fmt::Display for Decimal {
             let (a, b) = self.digits.split_at(point as usize);
             write!(f, "{sign}{a}.{b}")
         } else if point <= 0 && point > -6 {
-            write!(f, "{sign}0.{}{}", "0".repeat((-point) as usize), self.digits)
+            write!(
+                f,
+                "{sign}0.{}{}",
+                "0".repeat((-point) as usize),
+                self.digits
+            )
         } else {
             let (a, b) = self.digits.split_at(1);
             let dot = if b.is_empty() { "" } else { "." };
@@ -206,7 +211,11 @@ impl FromStr for Decimal {
             if e.len() > 12 {
                 return Err(NumberError::ExponentRange(text.to_string()));
             }
-            exp = if e.is_empty() { 0 } else { e.parse().map_err(|_| bad())? };
+            exp = if e.is_empty() {
+                0
+            } else {
+                e.parse().map_err(|_| bad())?
+            };
             if eneg {
                 exp = -exp;
             }
@@ -390,7 +399,11 @@ pub fn truncate_abs_fixed(sci: &str, decimals: usize) -> String {
     };
     let int_part = {
         let t = int_part.trim_start_matches('0');
-        if t.is_empty() { "0".to_string() } else { t.to_string() }
+        if t.is_empty() {
+            "0".to_string()
+        } else {
+            t.to_string()
+        }
     };
     let mut frac: String = frac_part.chars().take(decimals).collect();
     while frac.len() < decimals {
@@ -454,8 +467,13 @@ mod tests {
         assert_eq!(d("-0.000").canonical(), "0");
         assert_eq!(d("+7.").canonical(), "7e0");
         assert_eq!(d("2E+40").canonical(), "2e40");
-        for bad in ["", "-", ".", "e5", "1e", "1e+", "abc", "1.2.3", "inf", "nan", "0x10", "1_000", "1 "] {
-            assert!(bad.parse::<Decimal>().is_err(), "{bad:?} should be rejected");
+        for bad in [
+            "", "-", ".", "e5", "1e", "1e+", "abc", "1.2.3", "inf", "nan", "0x10", "1_000", "1 ",
+        ] {
+            assert!(
+                bad.parse::<Decimal>().is_err(),
+                "{bad:?} should be rejected"
+            );
         }
         assert!(matches!(
             "1e999999999999".parse::<Decimal>(),
@@ -498,8 +516,13 @@ mod tests {
         assert_eq!(c("-i").im, Decimal::one().neg());
         assert_eq!(c("3-i").im, Decimal::one().neg());
         assert_eq!(c(" 1 + 2i ").im, d("2"));
-        for bad in ["1+2", "abc", "", "1+2j", "1++2i", "i1", "--1", "1+2i+3i", "1e-i"] {
-            assert!(bad.parse::<ComplexDecimal>().is_err(), "{bad:?} should be rejected");
+        for bad in [
+            "1+2", "abc", "", "1+2j", "1++2i", "i1", "--1", "1+2i+3i", "1e-i",
+        ] {
+            assert!(
+                bad.parse::<ComplexDecimal>().is_err(),
+                "{bad:?} should be rejected"
+            );
         }
     }
 

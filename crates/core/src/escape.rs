@@ -80,7 +80,10 @@ mod tests {
     fn ishikawa_radius_is_the_theorems() {
         let r = escape_radius(&p(SchemeKind::Ishikawa, 2, "0.5", "0.5", "1"), (0.1, 0.0));
         assert!((r - 4.0).abs() < 1e-9);
-        let r = escape_radius(&p(SchemeKind::JungckIshikawa, 3, "0.8", "0.4", "1"), (0.1, 0.0));
+        let r = escape_radius(
+            &p(SchemeKind::JungckIshikawa, 3, "0.8", "0.4", "1"),
+            (0.1, 0.0),
+        );
         assert!((r - 5f64.sqrt()).abs() < 1e-9);
         // |c| dominates for large parameters.
         let r = escape_radius(&p(SchemeKind::Ishikawa, 2, "0.5", "0.5", "1"), (-7.0, 0.0));
@@ -95,7 +98,7 @@ mod tests {
     #[test]
     fn orbits_just_outside_every_radius_grow() {
         use crate::complex::Cx;
-        use crate::scheme::{dispatch, Machine, Scheme, WithScheme};
+        use crate::scheme::{Machine, Scheme, WithScheme, dispatch};
         struct Grows<'a>(&'a SchemeParams);
         impl WithScheme for Grows<'_> {
             type Output = ();
@@ -126,7 +129,11 @@ mod tests {
         }
         for kind in SchemeKind::ALL {
             for n in [2, 3, 5] {
-                for (a, b, g) in [("0.5", "0.5", "0.5"), ("0.1", "0.9", "0.3"), ("1", "0.05", "1")] {
+                for (a, b, g) in [
+                    ("0.5", "0.5", "0.5"),
+                    ("0.1", "0.9", "0.3"),
+                    ("1", "0.05", "1"),
+                ] {
                     dispatch(kind, Grows(&p(kind, n, a, b, g)));
                 }
             }

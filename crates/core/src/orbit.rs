@@ -159,11 +159,17 @@ mod tests {
         let o = orbit(&p, &c, &far, &opts(100), &());
         assert!(matches!(o.outcome, Outcome::Escaped { k } if k <= 3));
         let o = orbit(&p, &c, &Cx::from_f64(3.0, 3.0, &()), &opts(0), &());
-        assert_eq!(o.outcome, Outcome::Escaped { k: 0 }, "|3+3i| > 4 escapes at k = 0");
+        assert_eq!(
+            o.outcome,
+            Outcome::Escaped { k: 0 },
+            "|3+3i| > 4 escapes at k = 0"
+        );
         let mut conv = opts(1000);
         conv.tol = Some("1e-12".parse().unwrap());
         let o = orbit(&p, &c, &Cx::zero(&()), &conv, &());
-        let Outcome::Converged { k } = o.outcome else { panic!("{:?}", o.outcome) };
+        let Outcome::Converged { k } = o.outcome else {
+            panic!("{:?}", o.outcome)
+        };
         assert_eq!(o.points.len(), k + 1);
         assert_eq!(o.stages.len(), k);
         assert!((o.points[k].re - 0.112_701_665_379_258_3).abs() < 1e-11);

@@ -32,7 +32,9 @@ pub struct PaperTable {
     pub remark: Option<&'static str>,
 }
 
-const fn rows_from_one<const N: usize>(v: &'static [&'static str; N]) -> [(usize, &'static str); N] {
+const fn rows_from_one<const N: usize>(
+    v: &'static [&'static str; N],
+) -> [(usize, &'static str); N] {
     let mut out = [(0usize, ""); N];
     let mut i = 0;
     while i < N {

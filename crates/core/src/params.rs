@@ -115,7 +115,11 @@ impl FromStr for SchemeKind {
 /// it rounds to 1 in `f64`).
 pub fn check_weight(name: &'static str, w: &Decimal) -> Result<(), ParamError> {
     if w <= &Decimal::zero() || w > &Decimal::one() {
-        return Err(ParamError::new(name, w, format!("must satisfy 0 < {name} <= 1")));
+        return Err(ParamError::new(
+            name,
+            w,
+            format!("must satisfy 0 < {name} <= 1"),
+        ));
     }
     Ok(())
 }
@@ -188,7 +192,11 @@ impl SchemeParams {
     }
 
     /// Sets the Jungck map `S z = s·z + t`; `s ≠ 0` keeps `S` injective.
-    pub fn with_jungck_s(mut self, s: ComplexDecimal, t: ComplexDecimal) -> Result<Self, ParamError> {
+    pub fn with_jungck_s(
+        mut self,
+        s: ComplexDecimal,
+        t: ComplexDecimal,
+    ) -> Result<Self, ParamError> {
         if s.is_zero() {
             return Err(ParamError::new(
                 "s",
@@ -237,10 +245,11 @@ mod tests {
     fn jungck_s_must_be_injective() {
         let p = SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap();
         assert!(p.s_is_identity());
-        assert!(p
-            .clone()
-            .with_jungck_s(ComplexDecimal::zero(), ComplexDecimal::zero())
-            .is_err());
+        assert!(
+            p.clone()
+                .with_jungck_s(ComplexDecimal::zero(), ComplexDecimal::zero())
+                .is_err()
+        );
         let q = p
             .with_jungck_s("2".parse().unwrap(), "1i".parse().unwrap())
             .unwrap();

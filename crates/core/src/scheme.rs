@@ -273,8 +273,8 @@ impl<R: Real> Machine<R> {
             r.sub_assign(&x);
             r
         });
-        let jungck = (params.kind == SchemeKind::JungckIshikawa && !params.s_is_identity()).then(
-            || {
+        let jungck =
+            (params.kind == SchemeKind::JungckIshikawa && !params.s_is_identity()).then(|| {
                 let s = Cx::from_decimal(&params.s, ctx);
                 let mut inv_s = s.clone();
                 inv_s.recip_assign(&mut Scratch::new(ctx));
@@ -283,8 +283,7 @@ impl<R: Real> Machine<R> {
                     t: Cx::from_decimal(&params.t, ctx),
                     inv_s,
                 }
-            },
-        );
+            });
         let r0 = escape_radius_without_c(params);
         let mut r0_sq = R::from_f64(r0, ctx);
         r0_sq.mul_assign(&R::from_f64(r0, ctx));

@@ -9,9 +9,9 @@
 use jungck_core::decimal::{Decimal, normalize_sci};
 use jungck_core::real::Real;
 use rug::Assign;
-use rug::ops::NegAssign;
 use rug::Float;
 use rug::float::Round;
+use rug::ops::NegAssign;
 use std::cmp::Ordering;
 
 /// Smallest precision accepted from users, in bits.
@@ -146,7 +146,9 @@ mod tests {
 
     #[test]
     fn decimals_are_parsed_exactly_not_via_f64() {
-        let d: Decimal = "0.1000000000000000000000000000000000000001".parse().unwrap();
+        let d: Decimal = "0.1000000000000000000000000000000000000001"
+            .parse()
+            .unwrap();
         let x = Mpfr::from_decimal(&d, &256);
         let mut y = x.clone();
         y.sub_assign(&Mpfr::from_f64(0.1, &256));

@@ -108,7 +108,11 @@ mod tests {
         });
         assert!(r.is_err());
         assert_eq!(fs::read(&p).unwrap(), b"precious");
-        assert_eq!(fs::read_dir(&d).unwrap().count(), 1, "no temporary left behind");
+        assert_eq!(
+            fs::read_dir(&d).unwrap().count(),
+            1,
+            "no temporary left behind"
+        );
         write_bytes_atomic(&p, b"new").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"new");
         fs::remove_dir_all(&d).unwrap();

@@ -59,7 +59,10 @@ fn label(v: f64) -> String {
 impl LinePlot {
     /// Switches to a log scale when the data spans more than four decades (escaping orbits).
     pub fn auto_log(mut self) -> Self {
-        let ys = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
+        let ys = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1));
         let (mut lo, mut hi) = (f64::INFINITY, 0f64);
         for y in ys.filter(|y| y.is_finite() && *y > 0.0) {
             lo = lo.min(y);
@@ -118,7 +121,9 @@ impl LinePlot {
             }
             let l = label(t);
             let tw = i64::from(text_width(&l, 1));
-            draw_text(&l, x - tw / 2, top + ph + 8, 1, |a, b| put(&mut img, a, b, ink));
+            draw_text(&l, x - tw / 2, top + ph + 8, 1, |a, b| {
+                put(&mut img, a, b, ink)
+            });
         }
         for t in ticks(y0, y1, 8) {
             let y = sy(t).round() as i64;
@@ -146,9 +151,13 @@ impl LinePlot {
             put(&mut img, a, b, ink)
         });
         let xl = i64::from(text_width(&self.x_label, 1));
-        draw_text(&self.x_label, left + (pw - xl) / 2, i64::from(h) - 20, 1, |a, b| {
-            put(&mut img, a, b, ink)
-        });
+        draw_text(
+            &self.x_label,
+            left + (pw - xl) / 2,
+            i64::from(h) - 20,
+            1,
+            |a, b| put(&mut img, a, b, ink),
+        );
         let yl = if self.log_y {
             format!("{} (log)", self.y_label)
         } else {

@@ -1,0 +1,258 @@
+//! The `jungck` binary as a user meets it: the interface contracts, the paper's Table 1, and
+//! clear one-line errors for bad input that never touch existing files.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn jungck(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("jungck-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn default_orbit_reproduces_quadratic_table_1() {
+    let o = jungck(&["orbit"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let col: Vec<String> = stdout(&o)
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim_start().starts_with('k'))
+        .map(|l| l.split_whitespace().last().unwrap().to_string())
+        .collect();
+    let paper = "0.3124 0.0478 0.0146 0.0546 0.0789 0.0933 0.1016 0.1063 0.1090 0.1106 0.1115 \
+                 0.1120 0.1123 0.1124 0.1125 0.1126 0.1126 0.1126 0.1126 0.1126 0.1127 0.1127 \
+                 0.1127 0.1127";
+    let paper: Vec<&str> = paper.split_whitespace().collect();
+    assert_eq!(col[..24], paper[..], "rows 1..24 (x_0..x_23)");
+}
+
+#[test]
+fn json_contract_of_orbit() {
+    let o = jungck(&[
+        "orbit",
+        "--n",
+        "2",
+        "--alpha",
+        "0.5",
+        "--beta",
+        "0.5",
+        "--c",
+        "0.1",
+        "--z0=-0.3124999945+0.7942708667i",
+        "--iterations",
+        "24",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let orbit = v["orbit"].as_array().unwrap();
+    assert_eq!(orbit.len(), 25);
+    assert_eq!(orbit[0]["k"], 0);
+    let re0: f64 = orbit[0]["re"].as_str().unwrap().parse().unwrap();
+    assert_eq!(re0, -0.3124999945);
+    // All 17 digits of f64.
+    assert_eq!(orbit[0]["re"].as_str().unwrap(), "-3.1249999449999999e-1");
+    for (k, e) in orbit.iter().enumerate() {
+        assert_eq!(e["k"], k);
+        assert!(e["re"].is_string() && e["im"].is_string());
+    }
+    assert!(
+        orbit[0]["y"]["re"].is_string(),
+        "intermediate stage y_k is reported"
+    );
+}
+
+#[test]
+fn mpfr_orbits_print_every_digit_and_parse_inputs_exactly() {
+    let o = jungck(&[
+        "orbit",
+        "--precision",
+        "256",
+        "--z0",
+        "0.1000000000000000000000000000000000001",
+        "--iterations",
+        "0",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let re = v["orbit"][0]["re"].as_str().unwrap();
+    assert!(
+        re.starts_with("1.000000000000000000000000000000000001000"),
+        "{re}"
+    );
+    assert_eq!(
+        re.split('e').next().unwrap().len(),
+        79 + 1,
+        "79 digits for 256 bits: {re}"
+    );
+    let o = jungck(&[
+        "orbit",
+        "--digits",
+        "50",
+        "--iterations",
+        "3",
+        "--format",
+        "csv",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let line = stdout(&o).lines().nth(1).unwrap().to_string();
+    let re = line.split(',').nth(1).unwrap();
+    assert_eq!(
+        re.trim_start_matches('-').split('e').next().unwrap().len(),
+        51,
+        "{re}"
+    );
+}
+
+#[test]
+fn escape_is_reported_with_the_theorems_radius() {
+    let o = jungck(&["orbit", "--z0", "3+3i", "--format", "json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["outcome"]["kind"], "escaped");
+    assert_eq!(v["outcome"]["k"], 0, "|3+3i| > R = 4 already");
+    // The false corollary: c = −5 > R₀ = 4, yet the orbit of 0 stays bounded.
+    let o = jungck(&[
+        "orbit",
+        "--c",
+        "-5",
+        "--z0",
+        "0",
+        "--iterations",
+        "5000",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["outcome"]["kind"], "completed");
+}
+
+#[test]
+fn plots_and_outputs_are_written() {
+    let d = scratch("plot");
+    let png = d.join("orbit.png");
+    let csv = d.join("orbit.csv");
+    let o = jungck(&[
+        "orbit",
+        "--plot",
+        png.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+        "--format",
+        "csv",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    assert!(
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .starts_with("k,re,im,abs,abs_re,y_re,y_im\n")
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_input_is_a_one_line_error_naming_the_parameter() {
+    let d = scratch("bad");
+    let keep = d.join("keep.csv");
+    std::fs::write(&keep, b"precious").unwrap();
+    let out = keep.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["--alpha", "0"], "0 < alpha <= 1"),
+        (&["--alpha", "1.5"], "0 < alpha <= 1"),
+        (&["--alpha", "1.00000000000000000001"], "0 < alpha <= 1"),
+        (&["--beta", "-0.2"], "0 < beta <= 1"),
+        (&["--gamma", "2"], "0 < gamma <= 1"),
+        (&["--n", "1"], "2 <= n <= 64"),
+        (&["--n", "x"], "2 <= n <= 64"),
+        (&["--z0", "1+2"], "not a complex number"),
+        (&["--c", "abc"], "not a complex number"),
+        (&["--c", "1e99999999999"], "exponent"),
+        (&["--iterations", "-3"], "whole number from 0"),
+        (&["--iterations", "1e3"], "whole number from 0"),
+        (&["--precision", "0"], "from 2 to"),
+        (&["--precision", "99999999999"], "from 2 to"),
+        (&["--digits", "0"], "from 1 to"),
+        (&["--scheme", "newton"], "must be one of"),
+        (&["--tol", "-1"], "positive"),
+        (&["--jungck-s", "0"], "non-zero"),
+        (
+            &["--scheme", "mann", "--jungck-t", "1"],
+            "only to --scheme jungck-ishikawa",
+        ),
+        (
+            &["--number-type", "f32", "--precision", "100"],
+            "fixed precision",
+        ),
+        (
+            &["--iterations", "100000000", "--precision", "100000"],
+            "MiB",
+        ),
+        (&["--plot", "/nonexistent/x.png"], "/nonexistent"),
+    ];
+    for (args, want) in cases {
+        let mut full = vec!["orbit", "--out", out];
+        full.extend_from_slice(args);
+        let o = jungck(&full);
+        let err = stderr(&o);
+        assert!(!o.status.success(), "{args:?} should fail");
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?}: usage errors exit 2: {err}"
+        );
+        assert!(
+            err.contains(want),
+            "{args:?}: {err:?} should mention {want:?}"
+        );
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args:?}: one line: {err:?}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(
+            std::fs::read(&keep).unwrap(),
+            b"precious",
+            "{args:?} touched the output"
+        );
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn paper_command_writes_every_table() {
+    let d = scratch("paper");
+    let o = jungck(&["paper", "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = stdout(&o);
+    for line in summary.lines().skip(1).filter(|l| !l.starts_with("wrote")) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(f[1], f[2], "every row matches: {line}");
+    }
+    for id in ["quadratic-1", "quadratic-3", "cubic-3", "biquadratic-3"] {
+        let md = std::fs::read_to_string(d.join("tables").join(format!("{id}.md"))).unwrap();
+        assert!(!md.contains("**≠**"), "{id}");
+        assert!(d.join("tables").join(format!("{id}.png")).exists());
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
