@@ -174,4 +174,37 @@ mod tests {
         assert_eq!(o.stages.len(), k);
         assert!((o.points[k].re - 0.112_701_665_379_258_3).abs() < 1e-11);
     }
+
+    #[test]
+    fn repelling_for_t_attracting_for_ishikawa() {
+        // n = 2, c = −1.3125: p = −0.75 has λ = T'(p) = −1.5 (repelling for T = Picard) but
+        // μ = 0.6875 for Ishikawa with α = β = ½ (docs/math.md §4).
+        let c = Cx::<f64>::from_f64(-1.3125, 0.0, &());
+        let near = Cx::<f64>::from_f64(-0.75 + 1e-6, 1e-6, &());
+        let ish = SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap();
+        let o = orbit(&ish, &c, &near, &opts(200), &());
+        let last = o.points.last().unwrap().to_f64();
+        assert!(
+            (last.0 + 0.75).abs() < 1e-14 && last.1.abs() < 1e-14,
+            "{last:?}"
+        );
+        // The observed contraction ratio is μ.
+        let e = |k: usize| {
+            let (a, b) = o.points[k].to_f64();
+            (a + 0.75).hypot(b)
+        };
+        assert!((e(21) / e(20) - 0.6875).abs() < 1e-3);
+        let one = crate::decimal::Decimal::one();
+        let picard = SchemeParams::new(
+            crate::params::SchemeKind::Picard,
+            2,
+            one.clone(),
+            one.clone(),
+            one,
+        )
+        .unwrap();
+        let o = orbit(&picard, &c, &near, &opts(40), &());
+        let (a, b) = o.points[20].to_f64();
+        assert!((a + 0.75).hypot(b) > 1e-3, "Picard is repelled from p");
+    }
 }
