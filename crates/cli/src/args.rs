@@ -4,7 +4,9 @@
 
 use clap::{Args, ValueEnum};
 use jungck_core::decimal::{ComplexDecimal, Decimal};
-use jungck_core::params::{ParamError, SchemeKind, SchemeParams, check_degree, check_weight};
+use jungck_core::params::{
+    ParamError, SchemeKind, SchemeParams, check_degree, check_weight, jungck_s_is_identity,
+};
 use jungck_core::real::{bits_for_digits, digits_for_bits};
 use jungck_mpfr::{MAX_PRECISION, check_precision};
 
@@ -129,9 +131,7 @@ impl SchemeArgs {
             self.beta.clone(),
             self.gamma.clone(),
         )?;
-        if self.scheme != SchemeKind::JungckIshikawa
-            && !(self.s == ComplexDecimal::real(Decimal::one()) && self.t.is_zero())
-        {
+        if self.scheme != SchemeKind::JungckIshikawa && !jungck_s_is_identity(&self.s, &self.t) {
             return Err(UsageError(format!(
                 "--jungck-s and --jungck-t apply only to --scheme jungck-ishikawa, not {}",
                 self.scheme

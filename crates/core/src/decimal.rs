@@ -275,9 +275,8 @@ impl ComplexDecimal {
 
     /// Magnitude estimate in `f64` (exact enough for choosing radii and precisions).
     pub fn abs_f64(&self) -> f64 {
-        let re: f64 = self.re.canonical().parse().unwrap_or(f64::INFINITY);
-        let im: f64 = self.im.canonical().parse().unwrap_or(f64::INFINITY);
-        re.hypot(im)
+        use crate::real::Real;
+        f64::from_decimal(&self.re, &()).hypot(f64::from_decimal(&self.im, &()))
     }
 }
 

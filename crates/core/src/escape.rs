@@ -6,6 +6,7 @@
 //! (n = 2, α = β = ½, c = −5), so nothing in jungck clips the parameter plane by `R₀`.
 
 use crate::params::{SchemeKind, SchemeParams};
+use crate::real::Real;
 
 /// Relative safety margin added to the `f64` evaluation of `R₀`, far above its rounding error
 /// (a few ulps), so that the radius used is never below the proven one.
@@ -38,7 +39,7 @@ fn two_t_threshold(n: u32, w1: f64, w2: f64) -> f64 {
 
 /// `R₀`: the escape radius of the scheme with `|c − t|` left out (take the max with it).
 pub fn escape_radius_without_c(p: &SchemeParams) -> f64 {
-    let to_f = |d: &crate::decimal::Decimal| -> f64 { d.canonical().parse().unwrap_or(1.0) };
+    let to_f = |d| f64::from_decimal(d, &());
     let (a, b, g) = (to_f(&p.alpha), to_f(&p.beta), to_f(&p.gamma));
     // Every bound is a threshold K on |x|^(n−1).
     let k = match p.kind {
@@ -60,8 +61,8 @@ pub fn escape_radius_without_c(p: &SchemeParams) -> f64 {
 pub fn escape_radius(p: &SchemeParams, c: (f64, f64)) -> f64 {
     let (mut re, mut im) = c;
     if p.kind == SchemeKind::JungckIshikawa {
-        re -= p.t.re.canonical().parse::<f64>().unwrap_or(0.0);
-        im -= p.t.im.canonical().parse::<f64>().unwrap_or(0.0);
+        re -= f64::from_decimal(&p.t.re, &());
+        im -= f64::from_decimal(&p.t.im, &());
     }
     re.hypot(im).max(escape_radius_without_c(p))
 }

@@ -4,7 +4,7 @@
 //! Row `r` of a table is `x_{r−1}`, and the printed column `|Sz|` is `|Re x_k|`. Every table
 //! uses `c = 0.1` and the Jungck–Ishikawa scheme with `S z = z`.
 //!
-//! How the values were printed, measured against exact orbits (see [`PaperTable::printed_form`]):
+//! How the values were printed, measured against exact orbits (see [`printed_form`], [`typed_form`]):
 //! every computed value was rounded to 5 decimals, and the 4-decimal tables then drop the fifth
 //! digit. Row 1 is the starting point as typed, truncated. With this reading all rows of eight
 //! tables reproduce digit for digit. Plain truncation of the exact value — the reading in
@@ -242,7 +242,8 @@ pub struct RowCheck {
     /// The paper's row number (row `r` is `x_{r−1}`).
     pub row: usize,
     pub printed: &'static str,
-    /// Our `Re x_{r−1}` printed the way the paper prints ([`PaperTable::printed_form`]).
+    /// Our `Re x_{r−1}` printed the way the paper prints: row 1 (the typed `z0`) by
+    /// [`typed_form`], computed rows by [`printed_form`].
     pub ours: String,
     /// Our `|Re x_{r−1}|` truncated to the table's decimals (the reading of `NOTES.md`).
     pub truncated: String,
@@ -262,18 +263,6 @@ impl PaperTable {
             .expect("the paper's parameters are valid")
     }
 
-    /// `|Re x_{r−1}|` the way the paper printed it: row 1 (the typed `z0`, taken from its exact
-    /// decimal rather than from `re_sci`) truncated, every computed row rounded to
-    /// [`PAPER_ROUNDING_DECIMALS`] and cut to the table's width.
-    pub fn printed_form(&self, row: usize, re_sci: &str) -> String {
-        if row == 1 {
-            let z0: crate::decimal::ComplexDecimal = self.z0.parse().expect("valid z0");
-            typed_form(&z0.re, self.decimals)
-        } else {
-            printed_form(re_sci, self.decimals)
-        }
-    }
-
     /// Recomputes the table's rows in number type `R`.
     ///
     /// The truncation is only trustworthy when the number type carries many more digits than
@@ -281,7 +270,10 @@ impl PaperTable {
     pub fn reproduce<R: crate::real::Real>(&self, ctx: &R::Ctx) -> Vec<RowCheck> {
         use crate::complex::Cx;
         let c = Cx::<R>::from_decimal(&self.c.parse().expect("valid c"), ctx);
-        let z0 = Cx::<R>::from_decimal(&self.z0.parse().expect("valid z0"), ctx);
+        let z0_typed: crate::decimal::ComplexDecimal = self.z0.parse().expect("valid z0");
+        let z0 = Cx::<R>::from_decimal(&z0_typed, ctx);
+        // Row 1 is the typed z0: both readings print it from its exact decimal.
+        let row1 = typed_form(&z0_typed.re, self.decimals);
         let last = self.rows.iter().map(|r| r.0).max().unwrap_or(1);
         let opts = crate::orbit::OrbitOptions {
             iterations: last - 1,
@@ -298,9 +290,13 @@ impl PaperTable {
                 RowCheck {
                     row,
                     printed,
-                    ours: self.printed_form(row, &exact_re),
+                    ours: if row == 1 {
+                        row1.clone()
+                    } else {
+                        printed_form(&exact_re, self.decimals)
+                    },
                     truncated: if row == 1 {
-                        self.printed_form(1, "")
+                        row1.clone()
                     } else {
                         crate::decimal::truncate_abs_fixed(&exact_re, self.decimals)
                     },

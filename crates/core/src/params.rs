@@ -136,6 +136,11 @@ pub fn check_degree(n: u32) -> Result<(), ParamError> {
     Ok(())
 }
 
+/// Whether `S z = s·z + t` is the identity map.
+pub fn jungck_s_is_identity(s: &ComplexDecimal, t: &ComplexDecimal) -> bool {
+    *s == ComplexDecimal::real(Decimal::one()) && t.is_zero()
+}
+
 /// Everything that defines the map `F` whose orbits we study, except `c` (which is the pixel of
 /// a Mandelbrot image) and the starting point.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -211,7 +216,7 @@ impl SchemeParams {
 
     /// Whether the Jungck map is the identity, in which case the scheme is exactly Ishikawa's.
     pub fn s_is_identity(&self) -> bool {
-        self.s == ComplexDecimal::real(Decimal::one()) && self.t.is_zero()
+        jungck_s_is_identity(&self.s, &self.t)
     }
 }
 
