@@ -194,3 +194,71 @@ fn mann_n2_is_conjugate_to_the_classical_quadratic_map() {
         assert!(e < 1e-100, "k = {k}: {e:e}");
     }
 }
+
+/// Real Newton on p^n − p + c written out in MPFR arithmetic, independently of the root
+/// finder: the reference for the paper's limits.
+fn newton_real(n: u32, c: f64, start: f64, bits: u32) -> Mpfr {
+    let mut p = Mpfr::from_f64(start, &bits);
+    let c = Mpfr::from_decimal(&jungck::core::Decimal::from_f64(c).unwrap(), &bits);
+    let (mut v, mut d, mut pw) = (Mpfr::zero(&bits), Mpfr::zero(&bits), Mpfr::zero(&bits));
+    for _ in 0..40 {
+        pw.set(&Mpfr::one(&bits));
+        for _ in 1..n {
+            pw.mul_assign(&p);
+        }
+        // v = p^n − p + c, d = n p^(n−1) − 1
+        v.assign_mul(&pw, &p);
+        v.sub_assign(&p);
+        v.add_assign(&c);
+        d.set(&pw);
+        d.mul_assign(&Mpfr::from_f64(f64::from(n), &bits));
+        d.sub_assign(&Mpfr::one(&bits));
+        v.div_assign(&d);
+        p.sub_assign(&v);
+    }
+    p
+}
+
+#[test]
+fn the_papers_limits_to_200_certified_digits() {
+    use jungck::mpfr::points::{Class, fixed_points};
+    for (n, prefix) in [
+        (2u32, "1.1270166537925831148"),
+        (3, "1.0103125788101081768"),
+        (4, "1.001004022140976"),
+    ] {
+        let table = TABLES.iter().find(|t| t.n == n).unwrap();
+        let p = table.params();
+        let c: ComplexDecimal = table.c.parse().unwrap();
+        let fps = fixed_points(&p, &c, 200).unwrap();
+        let limit = fps
+            .iter()
+            .find(|f| f.multiplier.class == Class::Attracting)
+            .expect("the orbits of the paper converge, so one fixed point attracts");
+        let (re, im) = limit.point.strings(200).unwrap();
+        assert!(re.starts_with(prefix), "n = {n}: {re}");
+        assert!(limit.point.parts(200).unwrap()[1].exact_zero, "{im}");
+        // An independent computation at 1200 bits agrees in every printed digit.
+        let indep = newton_real(n, 0.1, 0.1, 1200);
+        assert_eq!(re, indep.to_sci(200), "n = {n}");
+        // The printed value satisfies the equation to the printed accuracy.
+        let printed: jungck::core::Decimal = re.parse().unwrap();
+        let x = Mpfr::from_decimal(&printed, &1200);
+        let mut r = x.clone();
+        for _ in 1..n {
+            r.mul_assign(&x);
+        }
+        r.sub_assign(&x);
+        r.add_assign(&Mpfr::from_decimal(&"0.1".parse().unwrap(), &1200));
+        assert!(
+            r.to_f64().abs() < 1e-200,
+            "n = {n}: residual {}",
+            r.to_sci(5)
+        );
+        // The orbits of the paper's tables end next to this limit.
+        let rows = table.reproduce::<f64>(&());
+        let last = rows.last().unwrap();
+        let end: f64 = last.exact_re.parse().unwrap();
+        assert!((end.abs() - limit.point.z.re.to_f64()).abs() < 1e-3);
+    }
+}

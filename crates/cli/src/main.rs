@@ -4,6 +4,7 @@ mod args;
 mod numbers;
 mod orbit_cmd;
 mod paper_cmd;
+mod points_cmd;
 mod report;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +26,16 @@ enum Command {
     Orbit(Box<orbit_cmd::OrbitArgs>),
     /// Regenerate the seed paper's tables beside our values, with plots.
     Paper(paper_cmd::PaperArgs),
+    /// All n fixed points of T (roots of z^n - z + c) to any number of certified digits, with
+    /// the scheme's multiplier and class at each.
+    FixedPoints(Box<points_cmd::FixedPointsArgs>),
+    /// How many scheme steps the orbit of z0 needs to come within tol of a fixed point, and the
+    /// observed contraction ratio against the multiplier.
+    Converge(Box<points_cmd::ConvergeArgs>),
+    /// Cycles of exact period q of the scheme step F (all of them, or the one near a guess).
+    Cycle(Box<points_cmd::CycleArgs>),
+    /// A parameter c where the orbit of z0 is periodic with exact period q, by Newton in c.
+    Nucleus(Box<points_cmd::NucleusArgs>),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +67,10 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Orbit(a) => orbit_cmd::run(a),
         Command::Paper(a) => paper_cmd::run(a),
+        Command::FixedPoints(a) => points_cmd::fixed_points(a),
+        Command::Converge(a) => points_cmd::converge(a),
+        Command::Cycle(a) => points_cmd::cycle(a),
+        Command::Nucleus(a) => points_cmd::nucleus(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

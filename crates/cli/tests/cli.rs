@@ -256,3 +256,142 @@ fn paper_command_writes_every_table() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+fn json_of(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_str(&stdout(o)).expect("valid JSON")
+}
+
+#[test]
+fn fixed_points_json_contract() {
+    let v = json_of(&jungck(&[
+        "fixed-points",
+        "--n",
+        "3",
+        "--c",
+        "0.1",
+        "--digits",
+        "120",
+        "--format",
+        "json",
+    ]));
+    let fps = v["fixed_points"].as_array().unwrap();
+    assert_eq!(fps.len(), 3);
+    for f in fps {
+        let re = f["re"].as_str().unwrap();
+        let mantissa: String = re
+            .split('e')
+            .next()
+            .unwrap()
+            .chars()
+            .filter(char::is_ascii_digit)
+            .collect();
+        assert!(mantissa.len() >= 120, "{re}");
+        assert!(f["im"].as_str().is_some());
+        assert!(f["multiplier_abs"].as_f64().unwrap() > 0.0);
+        assert!(["attracting", "repelling", "indifferent"].contains(&f["class"].as_str().unwrap()));
+    }
+    assert!(fps.iter().any(|f| {
+        f["re"]
+            .as_str()
+            .unwrap()
+            .starts_with("1.0103125788101081768")
+            && f["class"] == "attracting"
+    }));
+}
+
+#[test]
+fn converge_json_contract() {
+    let v = json_of(&jungck(&[
+        "converge", "--n", "2", "--c", "-0.5", "--z0", "0", "--tol", "1e-12", "--format", "json",
+    ]));
+    let k = v["iterations"].as_u64().unwrap();
+    assert!(k > 0);
+    let re = v["fixed_point"]["re"].as_str().unwrap();
+    assert!(re.starts_with("-3.660254037844386"), "{re}"); // (1 − √3)/2
+    assert!(v["fixed_point"]["im"].as_str().is_some());
+    // One step fewer is not yet within tol: k is the smallest.
+    let fewer = jungck(&[
+        "converge",
+        "--n",
+        "2",
+        "--c",
+        "-0.5",
+        "--z0",
+        "0",
+        "--tol",
+        "1e-12",
+        "--max-iter",
+        &(k - 1).to_string(),
+    ]);
+    assert_eq!(fewer.status.code(), Some(1));
+    assert!(stderr(&fewer).contains("after"), "{}", stderr(&fewer));
+}
+
+#[test]
+fn cycles_and_nuclei() {
+    let v = json_of(&jungck(&[
+        "cycle", "--scheme", "picard", "--c", "-1", "--period", "2", "--format", "json",
+    ]));
+    assert_eq!(v["cycles"].as_array().unwrap().len(), 1);
+    assert_eq!(v["cycles"][0]["class"], "attracting");
+    let v = json_of(&jungck(&[
+        "nucleus", "--scheme", "picard", "--period", "3", "--near", "-1.75", "--digits", "40",
+        "--format", "json",
+    ]));
+    assert!(
+        v["c"]["re"]
+            .as_str()
+            .unwrap()
+            .starts_with("-1.754877666246692760049508896358528")
+    );
+}
+
+#[test]
+fn bad_point_requests_fail_clearly() {
+    let d = scratch("badpts");
+    let keep = d.join("keep.json");
+    std::fs::write(&keep, b"precious").unwrap();
+    let out = keep.to_str().unwrap();
+    let cases: &[(&[&str], &str, i32)] = &[
+        (&["fixed-points", "--digits", "0"], "from 1 to", 2),
+        (&["fixed-points", "--digits", "10000000"], "from 1 to", 2),
+        (&["cycle", "--period", "0"], "from 1 to", 2),
+        (&["nucleus", "--period", "0", "--near", "0"], "from 1 to", 2),
+        (&["cycle", "--period", "12"], "--near", 2),
+        (
+            &[
+                "cycle", "--scheme", "picard", "--period", "1", "--near", "0.5", "--c", "0.3",
+            ],
+            "did not converge from this start",
+            1,
+        ),
+        (
+            &["fixed-points", "--c", "0.25", "--scheme", "picard"],
+            "could not be separated",
+            1,
+        ),
+        (&["converge", "--c", "1", "--z0", "0"], "escapes", 1),
+        (
+            &["fixed-points", "--out", "/nonexistent/x.json"],
+            "/nonexistent",
+            2,
+        ),
+    ];
+    for (args, want, code) in cases {
+        let mut full = args.to_vec();
+        if !args.contains(&"--out") {
+            full.extend_from_slice(&["--out", out]);
+        }
+        let o = jungck(&full);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(*code), "{args:?}: {err}");
+        assert!(
+            err.contains(want),
+            "{args:?}: {err:?} should mention {want:?}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(std::fs::read(&keep).unwrap(), b"precious", "{args:?}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

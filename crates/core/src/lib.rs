@@ -4,6 +4,8 @@
 //! - [`complex::Cx`]: complex numbers over it, allocation-free.
 //! - [`scheme`]: `T(z) = z^n + c` and the ten iteration schemes as register programs.
 //! - [`escape`]: proven escape radii.
+//! - [`dual`]: forward-mode derivatives as a `Real`, so every formula also gives `F'`.
+//! - [`poly`]: fixed-point, cycle and nucleus equations by evaluation; Aberth's method.
 //! - [`orbit`]: orbits with escape and convergence detection.
 //! - [`decimal`]: exact decimal and complex literals, the paper's notation.
 //! - [`paper`]: the seed paper's orbit tables as printed.
@@ -12,10 +14,12 @@
 
 pub mod complex;
 pub mod decimal;
+pub mod dual;
 pub mod escape;
 pub mod orbit;
 pub mod paper;
 pub mod params;
+pub mod poly;
 pub mod real;
 pub mod scheme;
 

@@ -216,6 +216,12 @@ pub fn dispatch<F: WithScheme>(kind: SchemeKind, f: F) -> F::Output {
     }
 }
 
+/// Degree of one step `F` as a polynomial in `x`: every stage applies `T` to the previous one,
+/// so `F` has degree `n^(stages+1)` (`n²` for Ishikawa and Jungck–Ishikawa).
+pub fn step_degree(p: &SchemeParams) -> u64 {
+    u64::from(p.n).pow(stages(p.kind) as u32 + 1)
+}
+
 /// Number of intermediate stages of a scheme.
 pub fn stages(kind: SchemeKind) -> usize {
     struct Stages;
@@ -378,6 +384,21 @@ impl<R: Real> Machine<R> {
     #[inline(always)]
     pub fn step<S: Scheme>(&mut self) {
         S::step(self)
+    }
+
+    /// `count` steps of the scheme `kind`, dispatched once (for callers that are not
+    /// monomorphised per scheme; hot loops use [`Machine::step`]).
+    pub fn steps(&mut self, kind: SchemeKind, count: u64) {
+        struct Steps<'a, R: Real>(&'a mut Machine<R>, u64);
+        impl<R: Real> WithScheme for Steps<'_, R> {
+            type Output = ();
+            fn run<S: Scheme>(self) {
+                for _ in 0..self.1 {
+                    self.0.step::<S>();
+                }
+            }
+        }
+        dispatch(kind, Steps(self, count));
     }
 
     /// `|x|² > bailout²`: the orbit provably escapes from here.

@@ -6,6 +6,9 @@
 //! `pow` (15–250× slower than binary powering for small integer exponents); the generic core
 //! already avoids both.
 
+pub mod points;
+pub mod roots;
+
 use jungck_core::decimal::{Decimal, normalize_sci};
 use jungck_core::real::Real;
 use rug::Assign;
