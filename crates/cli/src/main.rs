@@ -5,6 +5,7 @@ mod numbers;
 mod orbit_cmd;
 mod paper_cmd;
 mod points_cmd;
+mod render_cmd;
 mod report;
 
 use clap::{Parser, Subcommand};
@@ -24,8 +25,14 @@ enum Command {
     /// Compute one orbit x_0 = z0, x_k+1 = F(x_k) in f32, f64 or MPFR (default: the paper's
     /// quadratic Table 1).
     Orbit(Box<orbit_cmd::OrbitArgs>),
-    /// Regenerate the seed paper's tables beside our values, with plots.
+    /// Regenerate the seed paper's tables and figures beside our values, with plots.
     Paper(paper_cmd::PaperArgs),
+    /// Render a Relative Superior Mandelbrot set (pixel = c) to PNG, optionally with raw counts.
+    Mandelbrot(Box<render_cmd::MandelbrotArgs>),
+    /// Render a Relative Superior Julia set (pixel = x_0) to PNG, optionally with raw counts.
+    Julia(Box<render_cmd::JuliaArgs>),
+    /// Render again, exactly, the image whose parameters a jungck PNG carries.
+    Rerender(render_cmd::RerenderArgs),
     /// All n fixed points of T (roots of z^n - z + c) to any number of certified digits, with
     /// the scheme's multiplier and class at each.
     FixedPoints(Box<points_cmd::FixedPointsArgs>),
@@ -67,6 +74,9 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Orbit(a) => orbit_cmd::run(a),
         Command::Paper(a) => paper_cmd::run(a),
+        Command::Mandelbrot(a) => render_cmd::mandelbrot(a),
+        Command::Julia(a) => render_cmd::julia(a),
+        Command::Rerender(a) => render_cmd::rerender(a),
         Command::FixedPoints(a) => points_cmd::fixed_points(a),
         Command::Converge(a) => points_cmd::converge(a),
         Command::Cycle(a) => points_cmd::cycle(a),

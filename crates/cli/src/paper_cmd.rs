@@ -1,12 +1,15 @@
 //! `jungck paper`: the seed paper's orbit tables recomputed beside the printed values.
 
 use crate::args::parse_precision;
+use crate::render_cmd::{Job, render_job};
 use anyhow::{Context, Result};
 use clap::Args;
-use jungck_core::paper::{PaperTable, RowCheck, TABLES};
+use jungck_core::paper::{FIGURES, FigurePlane, PaperFigure, PaperTable, RowCheck, TABLES};
 use jungck_mpfr::Mpfr;
+use jungck_render::frame::auto_frame;
 use jungck_render::plot::{LinePlot, Series};
 use jungck_render::write_bytes_atomic;
+use jungck_render::{Plane, RenderSpec};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -18,6 +21,124 @@ pub struct PaperArgs {
     /// MPFR precision of the reference orbits, in bits.
     #[arg(long, default_value = "256", value_parser = parse_precision)]
     pub precision: u32,
+    /// Size of each figure in pixels.
+    #[arg(long, default_value = "600", value_parser = clap::value_parser!(u32).range(16..=8192))]
+    pub width: u32,
+    #[arg(long, default_value = "450", value_parser = clap::value_parser!(u32).range(16..=8192))]
+    pub height: u32,
+    /// Iteration limit of the figures.
+    #[arg(long, default_value = "500", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub max_iter: u32,
+}
+
+/// One rendered figure and its measured symmetries.
+struct FigureResult {
+    fig: &'static PaperFigure,
+    view: String,
+    symmetries: Vec<(String, f64)>,
+}
+
+/// Renders every figure of the paper, framed automatically, and measures its symmetries on the
+/// count arrays: the mirror c ↦ c̄ (z ↦ z̄ for Julia sets with real c) and, for Mandelbrot sets,
+/// rotation by 2π/(n−1) (n ≥ 3).
+fn figures(args: &PaperArgs) -> Result<Vec<FigureResult>> {
+    use jungck_render::colour::Colouring;
+    use jungck_render::symmetry::{MIRROR, measure, rotation};
+    let dir = args.out.join("figures");
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let limit = jungck_render::view::default_memory_limit();
+    let mut out = Vec::new();
+    for fig in &FIGURES {
+        let params = jungck_core::SchemeParams::jungck_ishikawa(fig.n, fig.alpha, fig.beta)?;
+        let plane = match fig.plane {
+            FigurePlane::Julia => Plane::Julia {
+                c: fig.c.parse().expect("valid c"),
+            },
+            FigurePlane::Mandelbrot => Plane::Mandelbrot {
+                z0: jungck_core::ComplexDecimal::zero(),
+            },
+        };
+        let mut spec = RenderSpec {
+            params,
+            plane,
+            view: jungck_render::View {
+                center: jungck_core::ComplexDecimal::zero(),
+                radius: jungck_core::Decimal::one(),
+                width: args.width,
+                height: args.height,
+            },
+            max_iter: args.max_iter,
+            bailout: None,
+        };
+        spec.view = auto_frame(&spec, args.width, args.height, limit)?;
+        let job = Job {
+            spec: spec.clone(),
+            colouring: Colouring::default(),
+        };
+        let (png, counts) = render_job(&job)?;
+        write_bytes_atomic(&dir.join(format!("{}.png", fig.id)), &png)?;
+        let mut symmetries = vec![(
+            "mirror".to_string(),
+            measure(&spec, &counts, MIRROR, limit)?,
+        )];
+        if fig.plane == FigurePlane::Mandelbrot && fig.n >= 3 {
+            let name = format!("rotation by 2pi/{}", fig.n - 1);
+            symmetries.push((name, measure(&spec, &counts, rotation(fig.n - 1), limit)?));
+        }
+        out.push(FigureResult {
+            fig,
+            view: format!("center {} radius {}", spec.view.center, spec.view.radius),
+            symmetries,
+        });
+    }
+    Ok(out)
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+fn index_html(tables: &[TableResult], figs: &[FigureResult]) -> String {
+    let mut h = String::from(
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>jungck: the seed paper \
+         reproduced</title>\n<style>body{font-family:sans-serif;max-width:1300px;margin:auto}\
+         figure{display:inline-block;margin:8px;width:400px;vertical-align:top}\
+         img{width:100%}figcaption{font-size:13px}</style></head><body>\n\
+         <h1>New Julia and Mandelbrot Sets for Jungck Ishikawa Iterates, reproduced</h1>\n\
+         <h2>Orbit tables</h2>\n<p>Every table recomputed in MPFR beside the printed values: \
+         <a href=\"tables.md\">tables.md</a>.</p>\n",
+    );
+    for t in tables {
+        let id = t.table.id;
+        let ok = t.mpfr.iter().filter(|r| r.matches()).count();
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"tables/{id}.png\" alt=\"{id}\"><figcaption>{} — {ok}/{} rows \
+             match (<a href=\"tables/{id}.md\">table</a>)</figcaption></figure>",
+            html_escape(t.table.caption),
+            t.mpfr.len()
+        );
+    }
+    h.push_str("<h2>Julia and Mandelbrot figures</h2>\n<p>Symmetry: fraction of pixels whose count equals the count at the mirrored (rotated) point, measured on the count arrays.</p>\n");
+    for f in figs {
+        let sym: Vec<String> = f
+            .symmetries
+            .iter()
+            .map(|(n, v)| format!("{n}: {:.4}%", 100.0 * v))
+            .collect();
+        let _ = writeln!(
+            h,
+            "<figure><img src=\"figures/{id}.png\" alt=\"{id}\"><figcaption>{}<br>{}<br>{}</figcaption></figure>",
+            html_escape(f.fig.caption),
+            html_escape(&f.view),
+            html_escape(&sym.join(", ")),
+            id = f.fig.id
+        );
+    }
+    h.push_str("</body></html>\n");
+    h
 }
 
 struct TableResult {
@@ -174,5 +295,28 @@ pub fn run(args: &PaperArgs) -> Result<()> {
     );
     write(&args.out.join("tables.md"), &summary)?;
     println!("wrote {}", args.out.join("tables.md").display());
+    let figs = figures(args)?;
+    let mut sym = String::from(
+        "# Symmetry of the paper's figures, measured\n\n\
+         Fraction of pixels whose escape count equals the count at the image point under the \
+         symmetry (the view rendered again with every pixel mapped by it).\n\n\
+         | figure | view | symmetry | matching pixels |\n|---|---|---|---:|\n",
+    );
+    println!("{:<16} {:<26} {:>10}", "figure", "symmetry", "match");
+    for f in &figs {
+        for (name, v) in &f.symmetries {
+            let _ = writeln!(
+                sym,
+                "| {} | {} | {name} | {:.4}% |",
+                f.fig.id,
+                f.view,
+                100.0 * v
+            );
+            println!("{:<16} {:<26} {:>9.4}%", f.fig.id, name, 100.0 * v);
+        }
+    }
+    write(&args.out.join("symmetry.md"), &sym)?;
+    write(&args.out.join("index.html"), &index_html(&results, &figs))?;
+    println!("wrote {}", args.out.join("index.html").display());
     Ok(())
 }

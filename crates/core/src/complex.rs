@@ -19,6 +19,7 @@ pub struct Scratch<R> {
 }
 
 impl<R: Real> Scratch<R> {
+    #[inline(always)]
     pub fn new(ctx: &R::Ctx) -> Self {
         Scratch {
             a: R::zero(ctx),
@@ -49,62 +50,73 @@ impl<R: Real> Cx<R> {
         (self.re.to_f64(), self.im.to_f64())
     }
 
+    #[inline(always)]
     pub fn set(&mut self, a: &Self) {
         self.re.set(&a.re);
         self.im.set(&a.im);
     }
 
+    #[inline(always)]
     pub fn is_finite(&self) -> bool {
         self.re.is_finite() && self.im.is_finite()
     }
 
+    #[inline(always)]
     pub fn add_assign(&mut self, a: &Self) {
         self.re.add_assign(&a.re);
         self.im.add_assign(&a.im);
     }
 
+    #[inline(always)]
     pub fn sub_assign(&mut self, a: &Self) {
         self.re.sub_assign(&a.re);
         self.im.sub_assign(&a.im);
     }
 
     /// `self = a − b`.
+    #[inline(always)]
     pub fn assign_sub(&mut self, a: &Self, b: &Self) {
         self.re.assign_sub(&a.re, &b.re);
         self.im.assign_sub(&a.im, &b.im);
     }
 
     /// `self = w·self` for a real weight `w`.
+    #[inline(always)]
     pub fn scale_assign(&mut self, w: &R) {
         self.re.mul_assign(w);
         self.im.mul_assign(w);
     }
 
     /// `self = w·a` for a real weight `w`.
+    #[inline(always)]
     pub fn assign_scaled(&mut self, w: &R, a: &Self) {
         self.re.assign_mul(w, &a.re);
         self.im.assign_mul(w, &a.im);
     }
 
     /// `self += w·a` for a real weight `w`.
+    #[inline(always)]
     pub fn add_scaled(&mut self, w: &R, a: &Self) {
         self.re.add_mul(w, &a.re);
         self.im.add_mul(w, &a.im);
     }
 
     /// `out = |self|²`.
+    #[inline(always)]
     pub fn norm_sqr_into(&self, out: &mut R) {
         out.assign_mul(&self.re, &self.re);
         out.add_mul(&self.im, &self.im);
     }
 
     /// `out = |self|`.
+    #[inline(always)]
     pub fn abs_into(&self, out: &mut R) {
         self.norm_sqr_into(out);
         out.sqrt_assign();
     }
 
     /// `self = a·b`.
+    #[inline(always)]
     pub fn assign_mul(&mut self, a: &Self, b: &Self) {
         self.re.assign_mul(&a.re, &b.re);
         self.re.sub_mul(&a.im, &b.im);
@@ -113,6 +125,7 @@ impl<R: Real> Cx<R> {
     }
 
     /// `self = self·a`.
+    #[inline(always)]
     pub fn mul_assign(&mut self, a: &Self, s: &mut Scratch<R>) {
         s.a.assign_mul(&self.re, &a.re);
         s.a.sub_mul(&self.im, &a.im);
@@ -124,6 +137,7 @@ impl<R: Real> Cx<R> {
 
     /// `self = self²`, as `(re+im)(re−im) + 2·re·im·i`: one real product fewer than the
     /// schoolbook form, which matters for MPFR where products dominate.
+    #[inline(always)]
     pub fn sqr_assign(&mut self, s: &mut Scratch<R>) {
         s.a.assign_add(&self.re, &self.im);
         s.b.assign_sub(&self.re, &self.im);
@@ -134,6 +148,7 @@ impl<R: Real> Cx<R> {
 
     /// `self = z^n` by left-to-right binary powering (⌊log₂ n⌋ squarings and popcount(n)−1
     /// products); `n ≥ 1`. MPFR's `pow` is 15–250× slower for small integer exponents.
+    #[inline(always)]
     pub fn assign_powi(&mut self, z: &Self, n: u32, s: &mut Scratch<R>) {
         debug_assert!(n >= 1);
         self.set(z);
@@ -147,6 +162,7 @@ impl<R: Real> Cx<R> {
     }
 
     /// `self = 1/self` via `conj(z)/|z|²`.
+    #[inline(always)]
     pub fn recip_assign(&mut self, s: &mut Scratch<R>) {
         self.norm_sqr_into(&mut s.a);
         self.re.div_assign(&s.a);

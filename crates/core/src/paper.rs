@@ -307,6 +307,182 @@ impl PaperTable {
     }
 }
 
+/// Which plane a figure of the paper shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FigurePlane {
+    /// Pixel = z0, c fixed.
+    Julia,
+    /// Pixel = c, z0 = 0 (the captions' "c = 0.1" has no meaning there; see NOTES.md).
+    Mandelbrot,
+}
+
+/// One Julia or Mandelbrot figure of the paper (§6 and §7), by its caption's parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct PaperFigure {
+    pub id: &'static str,
+    pub caption: &'static str,
+    pub plane: FigurePlane,
+    pub n: u32,
+    pub alpha: &'static str,
+    pub beta: &'static str,
+    pub c: &'static str,
+}
+
+macro_rules! figure {
+    ($id:literal, $plane:ident, $n:literal, $a:literal, $b:literal, $cap:literal) => {
+        PaperFigure {
+            id: $id,
+            caption: $cap,
+            plane: FigurePlane::$plane,
+            n: $n,
+            alpha: $a,
+            beta: $b,
+            c: "0.1",
+        }
+    };
+}
+
+/// The 17 figures. The cubic Julia captions appear under the biquadratic heading in the text
+/// (each caption twice); we read the first of each pair as cubic, the second as biquadratic.
+pub const FIGURES: [PaperFigure; 17] = [
+    figure!(
+        "julia-2-a",
+        Julia,
+        2,
+        "0.5",
+        "0.5",
+        "Quadratic Julia set, alpha = beta = 0.5, c = 0.1 (Fig 1)"
+    ),
+    figure!(
+        "julia-2-b",
+        Julia,
+        2,
+        "0.8",
+        "0.4",
+        "Quadratic Julia set, alpha = 0.8, beta = 0.4, c = 0.1 (Fig 2)"
+    ),
+    figure!(
+        "julia-2-c",
+        Julia,
+        2,
+        "0.1",
+        "0.1",
+        "Quadratic Julia set, alpha = beta = 0.1, c = 0.1 (Fig 3)"
+    ),
+    figure!(
+        "julia-3-a",
+        Julia,
+        3,
+        "0.8",
+        "0.8",
+        "Cubic Julia set, alpha = beta = 0.8, c = 0.1 (Fig 1)"
+    ),
+    figure!(
+        "julia-3-b",
+        Julia,
+        3,
+        "0.5",
+        "0.5",
+        "Cubic Julia set, alpha = beta = 0.5, c = 0.1 (Fig 2)"
+    ),
+    figure!(
+        "julia-3-c",
+        Julia,
+        3,
+        "0.4",
+        "0.6",
+        "Cubic Julia set, alpha = 0.4, beta = 0.6, c = 0.1 (Fig 3)"
+    ),
+    figure!(
+        "julia-4-a",
+        Julia,
+        4,
+        "0.8",
+        "0.8",
+        "Biquadratic Julia set, alpha = beta = 0.8, c = 0.1 (Fig 1)"
+    ),
+    figure!(
+        "julia-4-b",
+        Julia,
+        4,
+        "0.5",
+        "0.5",
+        "Biquadratic Julia set, alpha = beta = 0.5, c = 0.1 (Fig 2)"
+    ),
+    figure!(
+        "julia-4-c",
+        Julia,
+        4,
+        "0.4",
+        "0.6",
+        "Biquadratic Julia set, alpha = 0.4, beta = 0.6, c = 0.1 (Fig 3)"
+    ),
+    figure!(
+        "mandelbrot-2-a",
+        Mandelbrot,
+        2,
+        "0.5",
+        "0.5",
+        "Quadratic Mandelbrot set, alpha = beta = 0.5 (Fig 1)"
+    ),
+    figure!(
+        "mandelbrot-2-b",
+        Mandelbrot,
+        2,
+        "0.8",
+        "0.4",
+        "Quadratic Mandelbrot set, alpha = 0.8, beta = 0.4 (Fig 2)"
+    ),
+    figure!(
+        "mandelbrot-3-a",
+        Mandelbrot,
+        3,
+        "0.8",
+        "0.8",
+        "Cubic Mandelbrot set, alpha = beta = 0.8 (Fig 1)"
+    ),
+    figure!(
+        "mandelbrot-3-b",
+        Mandelbrot,
+        3,
+        "0.5",
+        "0.5",
+        "Cubic Mandelbrot set, alpha = beta = 0.5 (Fig 2)"
+    ),
+    figure!(
+        "mandelbrot-3-c",
+        Mandelbrot,
+        3,
+        "0.4",
+        "0.6",
+        "Cubic Mandelbrot set, alpha = 0.4, beta = 0.6 (Fig 3)"
+    ),
+    figure!(
+        "mandelbrot-4-a",
+        Mandelbrot,
+        4,
+        "0.8",
+        "0.8",
+        "Biquadratic Mandelbrot set, alpha = beta = 0.8 (Fig 1)"
+    ),
+    figure!(
+        "mandelbrot-4-b",
+        Mandelbrot,
+        4,
+        "0.5",
+        "0.5",
+        "Biquadratic Mandelbrot set, alpha = beta = 0.5 (Fig 2)"
+    ),
+    figure!(
+        "mandelbrot-4-c",
+        Mandelbrot,
+        4,
+        "0.4",
+        "0.6",
+        "Biquadratic Mandelbrot set, alpha = 0.4, beta = 0.6 (Fig 3)"
+    ),
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -69,6 +69,15 @@ pub trait Real: Clone + PartialOrd + Debug + Send + Sync + 'static {
     /// `self −= a · b`.
     fn sub_mul(&mut self, a: &Self, b: &Self);
 
+    /// `self = max(self, a)` (elementwise for vector types, so escape radii that depend on a
+    /// per-pixel `c` stay per pixel).
+    #[inline(always)]
+    fn max_assign(&mut self, a: &Self) {
+        if *a > *self {
+            self.set(a);
+        }
+    }
+
     fn is_finite(&self) -> bool;
     fn is_zero(&self) -> bool;
     fn is_sign_negative(&self) -> bool;

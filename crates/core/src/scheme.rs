@@ -318,11 +318,13 @@ impl<R: Real> Machine<R> {
     }
 
     /// Changes `c` (the pixel of a Mandelbrot image) and the escape radius that depends on it.
+    #[inline(always)]
     pub fn set_c(&mut self, c: &Cx<R>) {
         self.c.set(c);
         self.update_bailout();
     }
 
+    #[inline(always)]
     pub fn c(&self) -> &Cx<R> {
         &self.c
     }
@@ -338,6 +340,7 @@ impl<R: Real> Machine<R> {
         self.update_bailout();
     }
 
+    #[inline(always)]
     fn update_bailout(&mut self) {
         // |c − t|² with t from the Jungck map (0 for every other scheme).
         let tmp = &mut self.tmp;
@@ -348,17 +351,14 @@ impl<R: Real> Machine<R> {
         tmp.norm_sqr_into(&mut self.scratch.a);
         let b = &mut self.bailout_sq;
         b.set(&self.r0_sq);
-        if self.scratch.a > *b {
-            b.set(&self.scratch.a);
-        }
-        if let Some(u) = &self.user_bailout_sq
-            && u > b
-        {
-            b.set(u);
+        b.max_assign(&self.scratch.a);
+        if let Some(u) = &self.user_bailout_sq {
+            b.max_assign(u);
         }
     }
 
     /// The squared escape radius in force for the current `c`.
+    #[inline(always)]
     pub fn bailout_sq(&self) -> &R {
         &self.bailout_sq
     }
@@ -367,15 +367,18 @@ impl<R: Real> Machine<R> {
         self.n
     }
 
+    #[inline(always)]
     pub fn x(&self) -> &Cx<R> {
         &self.regs[X as usize]
     }
 
+    #[inline(always)]
     pub fn set_x(&mut self, x: &Cx<R>) {
         self.regs[X as usize].set(x);
     }
 
     /// The intermediate stage `i` (0 = `y`, 1 = `z`) of the last step.
+    #[inline(always)]
     pub fn stage(&self, i: usize) -> &Cx<R> {
         &self.regs[[Y, Z][i] as usize]
     }
@@ -416,10 +419,12 @@ impl<R: Real> Machine<R> {
 
     // --- the operations schemes are written in ---
 
+    #[inline(always)]
     pub fn has_jungck_s(&self) -> bool {
         self.jungck.is_some()
     }
 
+    #[inline(always)]
     pub fn swap(&mut self, a: Reg, b: Reg) {
         self.regs.swap(a as usize, b as usize);
     }
@@ -462,6 +467,7 @@ impl<R: Real> Machine<R> {
     }
 
     /// `dst = S(src) = s·src + t`.
+    #[inline(always)]
     pub fn s_apply(&mut self, dst: Reg, src: Reg) {
         let j = self.jungck.as_ref().expect("Jungck map");
         let [d, s] = self
@@ -473,6 +479,7 @@ impl<R: Real> Machine<R> {
     }
 
     /// `r = S⁻¹(r) = (r − t)/s`.
+    #[inline(always)]
     pub fn s_solve(&mut self, r: Reg) {
         let j = self.jungck.as_ref().expect("Jungck map");
         let r = &mut self.regs[r as usize];

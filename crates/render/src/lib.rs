@@ -1,10 +1,20 @@
-//! Pixels and files: image output that never loses earlier work, and the plots of jungck.
+//! Pixels and files: the f64 escape-time engine, colouring, image and array outputs that never
+//! lose earlier work, and the plots of jungck.
 //!
-//! The f64 escape-time engines will live here too; like `jungck-core`, this crate never depends
-//! on rug (see `docs/ARCHITECTURE.md`).
+//! Like `jungck-core`, this crate never depends on rug (see `docs/ARCHITECTURE.md`).
 
+pub mod colour;
+pub mod engine;
 pub mod font;
+pub mod frame;
+pub mod lanes;
+pub mod npy;
 pub mod output;
 pub mod plot;
+pub mod pngmeta;
+pub mod symmetry;
+pub mod view;
 
+pub use engine::{Counts, EngineOptions, render};
 pub use output::{OutputError, check_writable, write_atomic, write_bytes_atomic};
+pub use view::{Plane, RenderSpec, Transform, View, ViewError};

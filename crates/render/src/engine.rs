@@ -1,0 +1,405 @@
+//! The f64 escape-time engine: the scheme machine of `jungck-core` over [`Lanes`] of pixels,
+//! compiled per instruction set and chosen at run time, rows spread over cores with rayon.
+//!
+//! Per pixel the count is the smallest `k ≥ 0` with `|x_k| > R` (`R` the proven escape radius
+//! or a larger `--bailout`), or `max_iter`. Orbits that settle on an attracting cycle are
+//! recognised (Brent-style: `x` is saved at `k = 2^j` and every later iterate compared with it;
+//! a return within `1e-13` means a cycle) and given `max_iter` without running to it, which
+//! makes the large interiors of these sets cheap.
+//!
+//! Determinism: every pixel is computed independently, from the same `f64` operations whatever
+//! the lane width, instruction set or thread count, so the counts are identical bytes.
+
+use crate::lanes::Lanes;
+use crate::view::{Plane, RenderSpec, Transform, ViewError, pixel_point};
+use jungck_core::complex::Cx;
+use jungck_core::real::Real;
+use jungck_core::scheme::{Machine, Scheme, WithScheme, dispatch, step_degree};
+use rayon::prelude::*;
+
+/// `|x_k − x_saved|² below this` means the orbit has returned to a point it visited: a cycle.
+const CYCLE_EPS_SQ: f64 = 1e-26;
+/// Smooth colouring continues each escaped orbit (only for the colour, never the count) until
+/// `|x|² > BIG_SQ` or [`EXTRA_STEPS`] steps, so the log-log formula is in its asymptotic regime.
+const BIG_SQ: f64 = 1e20;
+const EXTRA_STEPS: u32 = 8;
+
+/// Per-pixel results of a render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Counts {
+    pub width: u32,
+    pub height: u32,
+    /// Escape counts, row-major, row 0 at the top.
+    pub counts: Vec<u32>,
+    /// Continuous escape time `ν` (`NaN` for pixels that did not escape); see `docs/math.md`.
+    pub smooth: Vec<f32>,
+    /// Scheme steps actually computed (for throughput figures).
+    pub iterations: u64,
+    pub max_iter: u32,
+}
+
+/// Everything the kernel needs, in `f64`.
+struct Kernel<'a> {
+    spec: &'a RenderSpec,
+    mandelbrot: bool,
+    c: (f64, f64),
+    z0: (f64, f64),
+    center: (f64, f64),
+    step: f64,
+    transform: Transform,
+    bailout: Option<f64>,
+    ln_degree: f64,
+    detect_cycles: bool,
+}
+
+/// Options of the engine that do not change the counts' definition.
+#[derive(Clone, Copy, Debug)]
+pub struct EngineOptions {
+    pub transform: Transform,
+    /// Recognise attracting cycles (on by default; off gives the plain loop, for comparison).
+    pub detect_cycles: bool,
+    /// Force the portable lane width (tests of the dispatch).
+    pub portable: bool,
+}
+
+impl Default for EngineOptions {
+    fn default() -> Self {
+        EngineOptions {
+            transform: Transform::IDENTITY,
+            detect_cycles: true,
+            portable: false,
+        }
+    }
+}
+
+/// Renders the counts of `spec` (validated against `memory_limit` bytes first).
+pub fn render(
+    spec: &RenderSpec,
+    opts: EngineOptions,
+    memory_limit: u64,
+) -> Result<Counts, ViewError> {
+    spec.view.validate(memory_limit)?;
+    if spec.max_iter == 0 || spec.max_iter == u32::MAX {
+        return Err(ViewError::Invalid {
+            name: "max-iter",
+            value: spec.max_iter.to_string(),
+            allowed: format!("must be from 1 to {}", u32::MAX - 1),
+        });
+    }
+    let f = |d| f64::from_decimal(d, &());
+    let (c, z0, mandelbrot) = match &spec.plane {
+        Plane::Julia { c } => ((f(&c.re), f(&c.im)), (0.0, 0.0), false),
+        Plane::Mandelbrot { z0 } => ((0.0, 0.0), (f(&z0.re), f(&z0.im)), true),
+    };
+    let k = Kernel {
+        spec,
+        mandelbrot,
+        c,
+        z0,
+        center: spec.view.center_f64(),
+        step: spec.view.step(),
+        transform: opts.transform,
+        bailout: spec.bailout.as_ref().map(f),
+        ln_degree: (step_degree(&spec.params) as f64).ln(),
+        detect_cycles: opts.detect_cycles,
+    };
+    let (w, h) = (spec.view.width as usize, spec.view.height as usize);
+    let mut counts = vec![0u32; w * h];
+    let mut smooth = vec![0f32; w * h];
+    struct Rows<'a, 'b> {
+        k: &'a Kernel<'b>,
+        counts: &'a mut [u32],
+        smooth: &'a mut [f32],
+        portable: bool,
+    }
+    impl WithScheme for Rows<'_, '_> {
+        type Output = u64;
+        fn run<S: Scheme>(self) -> u64 {
+            let w = self.k.spec.view.width as usize;
+            let (k, portable) = (self.k, self.portable);
+            self.counts
+                .par_chunks_mut(w)
+                .zip(self.smooth.par_chunks_mut(w))
+                .enumerate()
+                .map(|(row, (c, s))| row_dispatch::<S>(k, row as u32, c, s, portable))
+                .sum()
+        }
+    }
+    let iterations = dispatch(
+        spec.params.kind,
+        Rows {
+            k: &k,
+            counts: &mut counts,
+            smooth: &mut smooth,
+            portable: opts.portable,
+        },
+    );
+    Ok(Counts {
+        width: spec.view.width,
+        height: spec.view.height,
+        counts,
+        smooth,
+        iterations,
+        max_iter: spec.max_iter,
+    })
+}
+
+/// The widest kernel this CPU runs. The lane counts were chosen by measurement
+/// (`docs/benchmarks.md`): enough independent vectors to hide the latency of the dependent
+/// multiply–add chain of a step without spilling registers.
+fn row_dispatch<S: Scheme>(
+    k: &Kernel,
+    row: u32,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+    portable: bool,
+) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    if !portable {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked just above).
+            return unsafe { row_avx512::<S>(k, row, counts, smooth) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { row_avx2::<S>(k, row, counts, smooth) };
+        }
+    }
+    let _ = portable;
+    row_kernel::<S, 4>(k, row, counts, smooth)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn row_avx512<S: Scheme>(k: &Kernel, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
+    row_kernel::<S, 32>(k, row, counts, smooth)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn row_avx2<S: Scheme>(k: &Kernel, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
+    row_kernel::<S, 8>(k, row, counts, smooth)
+}
+
+/// One row, `N` pixels at a time.
+#[inline(always)]
+fn row_kernel<S: Scheme, const N: usize>(
+    k: &Kernel,
+    row: u32,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+) -> u64 {
+    let view = &k.spec.view;
+    let max_iter = k.spec.max_iter;
+    let splat = |z: (f64, f64)| Cx::new(Lanes::<N>::splat(z.0), Lanes::splat(z.1));
+    let mut m = Machine::<Lanes<N>>::new(&k.spec.params, &splat(k.c), &());
+    m.set_user_bailout(k.bailout.map(Lanes::splat).as_ref());
+    let mut scalar = Machine::<f64>::new(&k.spec.params, &Cx::new(k.c.0, k.c.1), &());
+    scalar.set_user_bailout(k.bailout.as_ref());
+    let z0 = splat(k.z0);
+    let w = view.width as usize;
+    let mut total = 0u64;
+    let mut col0 = 0usize;
+    while col0 < w {
+        let lanes = (w - col0).min(N);
+        let (mut pre, mut pim) = ([0.0; N], [0.0; N]);
+        for i in 0..N {
+            // Lanes past the row's end repeat its last pixel; their results are dropped.
+            let col = (col0 + i.min(lanes - 1)) as f64;
+            let p = pixel_point(
+                k.center.0,
+                k.center.1,
+                k.step,
+                view.width,
+                view.height,
+                row,
+                col,
+            );
+            (pre[i], pim[i]) = k.transform.apply(p);
+        }
+        let p = Cx::new(Lanes(pre), Lanes(pim));
+        if k.mandelbrot {
+            m.set_c(&p);
+            m.set_x(&z0);
+        } else {
+            m.set_x(&p);
+        }
+        let mut st = LaneState::<N>::new(max_iter, *m.bailout_sq());
+        st.settle(0, m.x());
+        let mut saved = m.x().clone();
+        st.save(m.x(), &mut saved);
+        let mut next_save = 1u32;
+        let mut it = 0u32;
+        while st.remaining > 0 && it < max_iter {
+            m.step::<S>();
+            it += 1;
+            st.settle(it, m.x());
+            if k.detect_cycles {
+                st.cycles(it, m.x(), &mut saved);
+                if it == next_save {
+                    st.save(m.x(), &mut saved);
+                    next_save = next_save.saturating_mul(2);
+                }
+            }
+        }
+        let LaneState {
+            count,
+            stopped,
+            escaped_at,
+            ..
+        } = st;
+        for i in 0..lanes {
+            let col = col0 + i;
+            counts[col] = count[i];
+            total += u64::from(stopped[i]);
+            smooth[col] = if count[i] < max_iter {
+                if k.mandelbrot {
+                    scalar.set_c(&Cx::new(pre[i], pim[i]));
+                }
+                smooth_value::<S>(&mut scalar, count[i], escaped_at[i], k.ln_degree)
+            } else {
+                f32::NAN
+            };
+        }
+        col0 += N;
+    }
+    total
+}
+
+/// Where each lane of a chunk stands.
+///
+/// The hot tests are pure lane arithmetic with one horizontal OR, so they vectorise: lanes that
+/// are done get an infinite radius (so `n > b` never fires again: `∞ > ∞` and `NaN > ∞` are
+/// false) and a NaN saved point (so the cycle test never fires again). An active lane cannot be
+/// NaN without first exceeding its radius (NaN needs an ∞ first, and `∞ > b`), so `n > b` is the
+/// contract's `|x_k| > R`.
+struct LaneState<const N: usize> {
+    b: Lanes<N>,
+    remaining: usize,
+    count: [u32; N],
+    /// The step at which the lane stopped (escape or cycle), for throughput figures.
+    stopped: [u32; N],
+    escaped_at: [(f64, f64); N],
+}
+
+impl<const N: usize> LaneState<N> {
+    fn new(max_iter: u32, b: Lanes<N>) -> Self {
+        LaneState {
+            b,
+            remaining: N,
+            count: [max_iter; N],
+            stopped: [max_iter; N],
+            escaped_at: [(0.0, 0.0); N],
+        }
+    }
+
+    fn done(&self, i: usize) -> bool {
+        self.b.0[i] == f64::INFINITY
+    }
+
+    /// Lanes with `|x|² > b` escape at `it`.
+    #[inline(always)]
+    fn settle(&mut self, it: u32, x: &Cx<Lanes<N>>) {
+        let mut any = false;
+        for i in 0..N {
+            let n = x.re.0[i] * x.re.0[i] + x.im.0[i] * x.im.0[i];
+            any |= n > self.b.0[i];
+        }
+        if any {
+            for i in 0..N {
+                let n = x.re.0[i] * x.re.0[i] + x.im.0[i] * x.im.0[i];
+                if n > self.b.0[i] {
+                    self.b.0[i] = f64::INFINITY;
+                    self.remaining -= 1;
+                    self.count[i] = it;
+                    self.stopped[i] = it;
+                    self.escaped_at[i] = (x.re.0[i], x.im.0[i]);
+                }
+            }
+        }
+    }
+
+    /// Lanes back within `1e-13` of the saved iterate are on a cycle: they keep `max_iter`.
+    #[inline(always)]
+    fn cycles(&mut self, it: u32, x: &Cx<Lanes<N>>, saved: &mut Cx<Lanes<N>>) {
+        let mut any = false;
+        for i in 0..N {
+            let dr = x.re.0[i] - saved.re.0[i];
+            let di = x.im.0[i] - saved.im.0[i];
+            any |= dr * dr + di * di < CYCLE_EPS_SQ;
+        }
+        if any {
+            for i in 0..N {
+                let dr = x.re.0[i] - saved.re.0[i];
+                let di = x.im.0[i] - saved.im.0[i];
+                if dr * dr + di * di < CYCLE_EPS_SQ {
+                    self.b.0[i] = f64::INFINITY;
+                    self.remaining -= 1;
+                    self.stopped[i] = it;
+                    saved.re.0[i] = f64::NAN;
+                }
+            }
+        }
+    }
+
+    /// Saves `x` as the new reference point of the cycle test (done lanes stay NaN).
+    fn save(&self, x: &Cx<Lanes<N>>, saved: &mut Cx<Lanes<N>>) {
+        saved.clone_from(x);
+        for i in 0..N {
+            if self.done(i) {
+                saved.re.0[i] = f64::NAN;
+            }
+        }
+    }
+}
+
+/// `ν = k + j + 1 − log_D(ln|x_{k+j}| / ln B)` after `j` extra steps past the escape, with
+/// `B² = BIG_SQ` and `D` the degree of one step (docs/math.md §7: the log-log formula needs the
+/// degree of F, n² for Ishikawa, not n).
+fn smooth_value<S: Scheme>(m: &mut Machine<f64>, k: u32, x: (f64, f64), ln_d: f64) -> f32 {
+    m.set_x(&Cx::new(x.0, x.1));
+    let norm = |m: &Machine<f64>| m.x().re * m.x().re + m.x().im * m.x().im;
+    let mut last = norm(m);
+    let mut j = 0;
+    while last < BIG_SQ && j < EXTRA_STEPS {
+        m.step::<S>();
+        let n = norm(m);
+        if !n.is_finite() {
+            break;
+        }
+        last = n;
+        j += 1;
+    }
+    let ln_big = 0.5 * BIG_SQ.ln();
+    let ratio = (0.5 * last.ln()) / ln_big;
+    let nu = f64::from(k) + f64::from(j) + 1.0 - ratio.ln() / ln_d;
+    nu as f32
+}
+
+/// The count of one pixel by the plain loop on the scalar `f64` machine (no cycle detection):
+/// the reference the vector engine is checked against.
+pub fn count_scalar(spec: &RenderSpec, point: (f64, f64)) -> u32 {
+    struct One<'a>(&'a RenderSpec, (f64, f64));
+    impl WithScheme for One<'_> {
+        type Output = u32;
+        fn run<S: Scheme>(self) -> u32 {
+            let (spec, p) = (self.0, self.1);
+            let f = |d| f64::from_decimal(d, &());
+            let (c, x0) = match &spec.plane {
+                Plane::Julia { c } => ((f(&c.re), f(&c.im)), p),
+                Plane::Mandelbrot { z0 } => (p, (f(&z0.re), f(&z0.im))),
+            };
+            let mut m = Machine::<f64>::new(&spec.params, &Cx::new(c.0, c.1), &());
+            m.set_user_bailout(spec.bailout.as_ref().map(f).as_ref());
+            m.set_x(&Cx::new(x0.0, x0.1));
+            for k in 0..spec.max_iter {
+                if m.escaped() {
+                    return k;
+                }
+                m.step::<S>();
+            }
+            spec.max_iter
+        }
+    }
+    dispatch(spec.params.kind, One(spec, point))
+}

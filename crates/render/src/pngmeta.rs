@@ -1,0 +1,74 @@
+//! PNG files that carry their render parameters in text chunks, so an image can be rendered
+//! again exactly (`jungck rerender`).
+
+use image::RgbImage;
+
+/// The keyword of the chunk that holds the parameters.
+pub const PARAMS_KEY: &str = "jungck-params";
+
+/// Encodes `img` as PNG with `texts` as `iTXt` chunks (UTF-8, uncompressed).
+pub fn encode_png_with_text(img: &RgbImage, texts: &[(&str, &str)]) -> Result<Vec<u8>, String> {
+    let mut buf = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut buf, img.width(), img.height());
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        for (k, v) in texts {
+            enc.add_itxt_chunk((*k).to_string(), (*v).to_string())
+                .map_err(|e| e.to_string())?;
+        }
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(img.as_raw())
+            .map_err(|e| e.to_string())?;
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(buf)
+}
+
+/// The text chunks (`tEXt`, `zTXt`, `iTXt`) of a PNG file, or an error that says why the bytes
+/// are not a readable PNG.
+pub fn read_png_text(bytes: &[u8]) -> Result<Vec<(String, String)>, String> {
+    let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+    let reader = dec
+        .read_info()
+        .map_err(|e| format!("not a readable PNG: {e}"))?;
+    let info = reader.info();
+    let mut out = Vec::new();
+    for t in &info.uncompressed_latin1_text {
+        out.push((t.keyword.clone(), t.text.clone()));
+    }
+    for t in &info.compressed_latin1_text {
+        if let Ok(s) = t.get_text() {
+            out.push((t.keyword.clone(), s));
+        }
+    }
+    for t in &info.utf8_text {
+        if let Ok(s) = t.get_text() {
+            out.push((t.keyword.clone(), s));
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_round_trips() {
+        let img = RgbImage::from_pixel(3, 2, image::Rgb([1, 2, 3]));
+        let bytes =
+            encode_png_with_text(&img, &[(PARAMS_KEY, "center = \"-0.5+0.1i\"\n")]).unwrap();
+        let texts = read_png_text(&bytes).unwrap();
+        assert_eq!(
+            texts,
+            vec![(
+                PARAMS_KEY.to_string(),
+                "center = \"-0.5+0.1i\"\n".to_string()
+            )]
+        );
+        let back = image::load_from_memory(&bytes).unwrap().to_rgb8();
+        assert_eq!(back, img);
+        assert!(read_png_text(b"not a png").is_err());
+    }
+}

@@ -1,0 +1,185 @@
+//! What is rendered: the plane (Julia or Mandelbrot), the window and the limits, validated.
+
+use jungck_core::SchemeParams;
+use jungck_core::decimal::{ComplexDecimal, Decimal};
+use jungck_core::real::Real;
+
+/// Which plane the pixels live in.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Plane {
+    /// Pixel = starting point `x_0`, `c` fixed.
+    Julia { c: ComplexDecimal },
+    /// Pixel = `c`, starting point `z0` fixed (0 by default).
+    Mandelbrot { z0: ComplexDecimal },
+}
+
+impl Plane {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Plane::Julia { .. } => "julia",
+            Plane::Mandelbrot { .. } => "mandelbrot",
+        }
+    }
+}
+
+/// The window: `radius` is half the image height in the plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct View {
+    pub center: ComplexDecimal,
+    pub radius: Decimal,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Largest side accepted.
+pub const MAX_SIDE: u32 = 1 << 20;
+/// Bytes a render holds per pixel: counts (4), smooth values (4), RGB (3), the PNG or NPY
+/// encoding buffer (≤ 4) and slack.
+pub const BYTES_PER_PIXEL: u64 = 16;
+
+/// Why a render request was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ViewError {
+    #[error("invalid {name} = {value}: {allowed}")]
+    Invalid {
+        name: &'static str,
+        value: String,
+        allowed: String,
+    },
+    #[error(
+        "a {width}x{height} image needs about {need_mib} MiB, more than the limit of {limit_mib} \
+         MiB: lower --width/--height"
+    )]
+    TooLarge {
+        width: u32,
+        height: u32,
+        need_mib: u64,
+        limit_mib: u64,
+    },
+}
+
+fn invalid(name: &'static str, value: impl ToString, allowed: &str) -> ViewError {
+    ViewError::Invalid {
+        name,
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
+}
+
+impl View {
+    /// Checks sides, radius and memory (`limit` bytes) before anything is allocated.
+    pub fn validate(&self, limit: u64) -> Result<(), ViewError> {
+        for (name, v) in [("width", self.width), ("height", self.height)] {
+            if v == 0 || v > MAX_SIDE {
+                return Err(invalid(
+                    name,
+                    v,
+                    &format!("must be from 1 to {MAX_SIDE} pixels"),
+                ));
+            }
+        }
+        let r = f64::from_decimal(&self.radius, &());
+        if self.radius <= Decimal::zero() || !r.is_finite() || r == 0.0 {
+            return Err(invalid(
+                "radius",
+                &self.radius,
+                "must be a positive number representable in f64 (about 1e-308 to 1e308)",
+            ));
+        }
+        let (cr, ci) = self.center_f64();
+        if !cr.is_finite() || !ci.is_finite() {
+            return Err(invalid("center", &self.center, "must be finite in f64"));
+        }
+        let need = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
+        if need > limit {
+            return Err(ViewError::TooLarge {
+                width: self.width,
+                height: self.height,
+                need_mib: need >> 20,
+                limit_mib: limit >> 20,
+            });
+        }
+        Ok(())
+    }
+
+    pub fn center_f64(&self) -> (f64, f64) {
+        (
+            f64::from_decimal(&self.center.re, &()),
+            f64::from_decimal(&self.center.im, &()),
+        )
+    }
+
+    /// The pixel spacing `2r/H`.
+    pub fn step(&self) -> f64 {
+        2.0 * f64::from_decimal(&self.radius, &()) / f64::from(self.height)
+    }
+
+    /// The point of pixel `(row, col)`: `re = Re(center) + (col + 0.5 − W/2)·2r/H`,
+    /// `im = Im(center) − (row + 0.5 − H/2)·2r/H`, in exactly the `f64` operations the engine
+    /// uses, so other paths (MPFR per pixel) can start from the identical point.
+    pub fn point(&self, row: u32, col: u32) -> (f64, f64) {
+        let (cr, ci) = self.center_f64();
+        let s = self.step();
+        pixel_point(cr, ci, s, self.width, self.height, row, f64::from(col))
+    }
+}
+
+/// The shared pixel formula (see [`View::point`]).
+#[inline(always)]
+pub fn pixel_point(cr: f64, ci: f64, s: f64, w: u32, h: u32, row: u32, col: f64) -> (f64, f64) {
+    let re = cr + ((col + 0.5) - 0.5 * f64::from(w)) * s;
+    let im = ci - ((f64::from(row) + 0.5) - 0.5 * f64::from(h)) * s;
+    (re, im)
+}
+
+/// A map applied to every pixel's point before iterating: `p ↦ rot · (conj ? p̄ : p)`. The
+/// symmetry measurements render the image of the view under the symmetry and compare.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    pub rot: (f64, f64),
+    pub conj: bool,
+}
+
+impl Transform {
+    pub const IDENTITY: Transform = Transform {
+        rot: (1.0, 0.0),
+        conj: false,
+    };
+
+    #[inline(always)]
+    pub fn apply(&self, p: (f64, f64)) -> (f64, f64) {
+        let (re, im) = if self.conj { (p.0, -p.1) } else { p };
+        if self.rot == (1.0, 0.0) {
+            (re, im)
+        } else {
+            (
+                self.rot.0 * re - self.rot.1 * im,
+                self.rot.0 * im + self.rot.1 * re,
+            )
+        }
+    }
+}
+
+/// Everything that determines a count image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSpec {
+    pub params: SchemeParams,
+    pub plane: Plane,
+    pub view: View,
+    pub max_iter: u32,
+    /// Escape radius; only a value above the proven radius takes effect.
+    pub bailout: Option<Decimal>,
+}
+
+/// Memory a render may use by default: half the machine's RAM (4 GiB if unknown).
+pub fn default_memory_limit() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("MemTotal:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        })
+        .map(|kib| kib * 1024 / 2)
+        .unwrap_or(4 << 30)
+}
