@@ -245,10 +245,34 @@ fn paper_command_writes_every_table() {
     let o = jungck(&["paper", "--out", d.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let summary = stdout(&o);
-    for line in summary.lines().skip(1).filter(|l| !l.starts_with("wrote")) {
+    let (tables, figures) = summary
+        .split_once("tables.md\n")
+        .expect("tables, then figures");
+    for line in tables.lines().skip(1).filter(|l| !l.starts_with("wrote")) {
         let f: Vec<&str> = line.split_whitespace().collect();
         assert_eq!(f[1], f[2], "every row matches: {line}");
     }
+    // Every figure rendered, and its symmetries hold on (nearly) every pixel: the mirror
+    // exactly, the rotations up to the pixels whose orbits are chaotically sensitive.
+    let mut measured = 0;
+    for line in figures.lines().skip(1).filter(|l| !l.starts_with("wrote")) {
+        let pct: f64 = line
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .trim_end_matches('%')
+            .parse()
+            .unwrap();
+        let want = if line.contains("mirror") { 100.0 } else { 99.9 };
+        assert!(pct >= want, "{line}");
+        measured += 1;
+    }
+    assert_eq!(measured, 17 + 6);
+    for fig in jungck_core::paper::FIGURES {
+        assert!(d.join("figures").join(format!("{}.png", fig.id)).exists());
+    }
+    let html = std::fs::read_to_string(d.join("index.html")).unwrap();
+    assert_eq!(html.matches("<img").count(), 9 + 17);
     for id in ["quadratic-1", "quadratic-3", "cubic-3", "biquadratic-3"] {
         let md = std::fs::read_to_string(d.join("tables").join(format!("{id}.md"))).unwrap();
         assert!(!md.contains("**≠**"), "{id}");
@@ -393,5 +417,158 @@ fn bad_point_requests_fail_clearly() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert_eq!(std::fs::read(&keep).unwrap(), b"precious", "{args:?}");
     }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+fn jungck_env(args: &[&str], threads: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(args)
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn renders_are_byte_identical_at_any_thread_count_and_rerender_exactly() {
+    let d = scratch("render");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let png = d.join(format!("m{threads}.png"));
+        let npy = d.join(format!("m{threads}.npy"));
+        let o = jungck_env(
+            &[
+                "mandelbrot",
+                "--n",
+                "3",
+                "--width",
+                "123",
+                "--height",
+                "77",
+                "--max-iter",
+                "300",
+                "--out",
+                png.to_str().unwrap(),
+                "--counts",
+                npy.to_str().unwrap(),
+            ],
+            threads,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        outputs.push((std::fs::read(&png).unwrap(), std::fs::read(&npy).unwrap()));
+    }
+    assert_eq!(outputs[0], outputs[1]);
+    // NPY contract: v1.0, <u4, C order, (height, width).
+    let npy = &outputs[0].1;
+    assert_eq!(&npy[..8], b"\x93NUMPY\x01\x00");
+    let hl = u16::from_le_bytes([npy[8], npy[9]]) as usize;
+    let header = std::str::from_utf8(&npy[10..10 + hl]).unwrap();
+    assert!(
+        header.contains("'descr': '<u4'") && header.contains("'shape': (77, 123)"),
+        "{header}"
+    );
+    assert_eq!(npy.len(), 10 + hl + 77 * 123 * 4);
+    let again = d.join("again.png");
+    let o = jungck(&[
+        "rerender",
+        d.join("m1.png").to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&again).unwrap(), outputs[0].0);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn julia_counts_follow_the_pixel_contract() {
+    let d = scratch("julia");
+    let npy = d.join("j.npy");
+    let o = jungck(&[
+        "julia",
+        "--c",
+        "0.1",
+        "--center",
+        "0",
+        "--radius",
+        "2",
+        "--width",
+        "4",
+        "--height",
+        "2",
+        "--max-iter",
+        "50",
+        "--out",
+        d.join("j.png").to_str().unwrap(),
+        "--counts",
+        npy.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&npy).unwrap();
+    let hl = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let counts: Vec<u32> = bytes[10 + hl..]
+        .chunks(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    // Pixel (0, 0) is −3 + 1i (outside R = 4? |x_0| = 3.16 < 4, escapes soon); pixel (1, 1) is
+    // −1 − 1i; the two middle columns straddle 0: −1 ± 1i and 1 ± 1i.
+    assert_eq!(counts.len(), 8);
+    assert!(counts[0] < 50 && counts[0] > 0, "{counts:?}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_render_requests_fail_before_touching_files() {
+    let d = scratch("badrender");
+    let keep = d.join("keep.png");
+    std::fs::write(&keep, b"precious").unwrap();
+    let out = keep.to_str().unwrap();
+    let notpng = d.join("x.txt");
+    std::fs::write(&notpng, b"hello").unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["mandelbrot", "--width", "0"], "from 1 to"),
+        (
+            &["mandelbrot", "--width", "1000000", "--height", "1000000"],
+            "MiB",
+        ),
+        (
+            &["mandelbrot", "--radius", "0", "--center", "0"],
+            "positive",
+        ),
+        (
+            &["mandelbrot", "--radius", "-1", "--center", "0"],
+            "positive",
+        ),
+        (&["julia", "--max-iter", "0"], "from 1 to"),
+        (&["julia", "--center", "0"], "both --center and --radius"),
+        (&["julia", "--palette", "rainbow"], "must be one of"),
+        (
+            &["mandelbrot", "--counts", "/nonexistent/c.npy"],
+            "/nonexistent",
+        ),
+        (
+            &["rerender", notpng.to_str().unwrap()],
+            "not a readable PNG",
+        ),
+    ];
+    for (args, want) in cases {
+        let mut full = args.to_vec();
+        if args[0] != "rerender" {
+            full.extend_from_slice(&["--out", out]);
+        } else {
+            full.extend_from_slice(&["--out", out]);
+        }
+        let o = jungck(&full);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(want),
+            "{args:?}: {err:?} should mention {want:?}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(std::fs::read(&keep).unwrap(), b"precious", "{args:?}");
+    }
+    let o = jungck(&["mandelbrot", "--out", "/nonexistent/x.png"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/nonexistent"));
     std::fs::remove_dir_all(&d).unwrap();
 }
