@@ -552,11 +552,7 @@ fn bad_render_requests_fail_before_touching_files() {
     ];
     for (args, want) in cases {
         let mut full = args.to_vec();
-        if args[0] != "rerender" {
-            full.extend_from_slice(&["--out", out]);
-        } else {
-            full.extend_from_slice(&["--out", out]);
-        }
+        full.extend_from_slice(&["--out", out]);
         let o = jungck(&full);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");

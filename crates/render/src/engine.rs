@@ -10,7 +10,7 @@
 //! Determinism: every pixel is computed independently, from the same `f64` operations whatever
 //! the lane width, instruction set or thread count, so the counts are identical bytes.
 
-use crate::lanes::Lanes;
+use crate::lanes::{Lanes, Simd};
 use crate::view::{Plane, RenderSpec, Transform, ViewError, pixel_point};
 use jungck_core::complex::Cx;
 use jungck_core::real::Real;
@@ -144,9 +144,10 @@ pub fn render(
     })
 }
 
-/// The widest kernel this CPU runs. The lane counts were chosen by measurement
-/// (`docs/benchmarks.md`): enough independent vectors to hide the latency of the dependent
-/// multiply–add chain of a step without spilling registers.
+/// The widest kernel this CPU runs. `K` independent machines of one SIMD register each are
+/// stepped in lockstep: one step is a chain of about ten dependent operations, so a single
+/// vector would wait on latency most of the time; `K` was chosen by measurement
+/// (`docs/benchmarks.md`).
 fn row_dispatch<S: Scheme>(
     k: &Kernel,
     row: u32,
@@ -166,34 +167,36 @@ fn row_dispatch<S: Scheme>(
         }
     }
     let _ = portable;
-    row_kernel::<S, 4>(k, row, counts, smooth)
+    row_kernel::<S, Lanes<4>, 2>(k, row, counts, smooth)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn row_avx512<S: Scheme>(k: &Kernel, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
-    row_kernel::<S, 32>(k, row, counts, smooth)
+    row_kernel::<S, crate::lanes::x86::F64x8, 4>(k, row, counts, smooth)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn row_avx2<S: Scheme>(k: &Kernel, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
-    row_kernel::<S, 8>(k, row, counts, smooth)
+    row_kernel::<S, crate::lanes::x86::F64x4, 4>(k, row, counts, smooth)
 }
 
-/// One row, `N` pixels at a time.
+/// One row, `K·L::LANES` pixels at a time.
 #[inline(always)]
-fn row_kernel<S: Scheme, const N: usize>(
+fn row_kernel<S: Scheme, L: Simd, const K: usize>(
     k: &Kernel,
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
 ) -> u64 {
+    const { assert!(K <= 8, "at most 8 interleaved machines") };
+    let n = L::LANES;
     let view = &k.spec.view;
     let max_iter = k.spec.max_iter;
-    let splat = |z: (f64, f64)| Cx::new(Lanes::<N>::splat(z.0), Lanes::splat(z.1));
-    let mut m = Machine::<Lanes<N>>::new(&k.spec.params, &splat(k.c), &());
-    m.set_user_bailout(k.bailout.map(Lanes::splat).as_ref());
+    let splat = |z: (f64, f64)| Cx::new(L::from_f64(z.0, &()), L::from_f64(z.1, &()));
+    let mut template = Machine::<L>::new(&k.spec.params, &splat(k.c), &());
+    template.set_user_bailout(k.bailout.map(|b| L::from_f64(b, &())).as_ref());
     let mut scalar = Machine::<f64>::new(&k.spec.params, &Cx::new(k.c.0, k.c.1), &());
     scalar.set_user_bailout(k.bailout.as_ref());
     let z0 = splat(k.z0);
@@ -201,11 +204,9 @@ fn row_kernel<S: Scheme, const N: usize>(
     let mut total = 0u64;
     let mut col0 = 0usize;
     while col0 < w {
-        let lanes = (w - col0).min(N);
-        let (mut pre, mut pim) = ([0.0; N], [0.0; N]);
-        for i in 0..N {
-            // Lanes past the row's end repeat its last pixel; their results are dropped.
-            let col = (col0 + i.min(lanes - 1)) as f64;
+        // Lanes past the row's end repeat its last pixel; their results are dropped.
+        let point = |g: usize, i: usize| {
+            let col = (col0 + g * n + i).min(w - 1) as f64;
             let p = pixel_point(
                 k.center.0,
                 k.center.1,
@@ -215,140 +216,219 @@ fn row_kernel<S: Scheme, const N: usize>(
                 row,
                 col,
             );
-            (pre[i], pim[i]) = k.transform.apply(p);
-        }
-        let p = Cx::new(Lanes(pre), Lanes(pim));
-        if k.mandelbrot {
-            m.set_c(&p);
-            m.set_x(&z0);
-        } else {
-            m.set_x(&p);
-        }
-        let mut st = LaneState::<N>::new(max_iter, *m.bailout_sq());
-        st.settle(0, m.x());
-        let mut saved = m.x().clone();
-        st.save(m.x(), &mut saved);
-        let mut next_save = 1u32;
-        let mut it = 0u32;
-        while st.remaining > 0 && it < max_iter {
-            m.step::<S>();
-            it += 1;
-            st.settle(it, m.x());
-            if k.detect_cycles {
-                st.cycles(it, m.x(), &mut saved);
-                if it == next_save {
-                    st.save(m.x(), &mut saved);
-                    next_save = next_save.saturating_mul(2);
-                }
-            }
-        }
-        let LaneState {
-            count,
-            stopped,
-            escaped_at,
-            ..
-        } = st;
-        for i in 0..lanes {
-            let col = col0 + i;
-            counts[col] = count[i];
-            total += u64::from(stopped[i]);
-            smooth[col] = if count[i] < max_iter {
-                if k.mandelbrot {
-                    scalar.set_c(&Cx::new(pre[i], pim[i]));
-                }
-                smooth_value::<S>(&mut scalar, count[i], escaped_at[i], k.ln_degree)
+            k.transform.apply(p)
+        };
+        let points: [Cx<L>; K] = std::array::from_fn(|g| {
+            Cx::new(L::from_fn(|i| point(g, i).0), L::from_fn(|i| point(g, i).1))
+        });
+        // Fresh copies whose addresses never leave this function (every method they meet is
+        // inlined), so the machines' registers stay in SIMD registers.
+        let mut ms: [Machine<L>; K] = std::array::from_fn(|g| {
+            let mut m = template.clone();
+            if k.mandelbrot {
+                m.set_c(&points[g]);
+                m.set_x(&z0);
             } else {
-                f32::NAN
+                m.set_x(&points[g]);
+            }
+            m
+        });
+        let mut st: [LaneState<L>; K] =
+            std::array::from_fn(|g| LaneState::new(max_iter, *ms[g].bailout_sq()));
+        let mut saved: [Cx<L>; K] = std::array::from_fn(|g| ms[g].x().clone());
+        for g in 0..K {
+            st[g].settle(0, ms[g].x());
+            st[g].save(ms[g].x(), &mut saved[g]);
+        }
+        let mut next_save = 2u32;
+        let mut it = 0u32;
+        // Written out per machine (constant indices, folded for g ≥ K) so that the compiler
+        // interleaves the K independent steps and keeps them in registers; a loop over the
+        // machines is not unrolled and runs them one after another from memory.
+        macro_rules! each {
+            ($g:ident, $body:block) => {
+                each!(@ $g $body 0 1 2 3 4 5 6 7)
+            };
+            (@ $g:ident $body:block $($n:literal)*) => {
+                $(if $n < K { let $g = $n; $body })*
             };
         }
-        col0 += N;
+        while st.iter().any(|s| s.remaining != 0) && it < max_iter {
+            if it + 2 <= max_iter {
+                // Two steps per escape test: x_{k−1} is kept, and a lane found beyond the radius
+                // at k is checked at k − 1 too, so the count is still the first such k.
+                let mut prev: [Cx<L>; K] = std::array::from_fn(|_| z0.clone());
+                each!(g, {
+                    ms[g].step::<S>();
+                });
+                each!(g, {
+                    prev[g].clone_from(ms[g].x());
+                });
+                each!(g, {
+                    ms[g].step::<S>();
+                });
+                it += 2;
+                each!(g, {
+                    st[g].settle_pair(it, &prev[g], ms[g].x());
+                    if k.detect_cycles {
+                        st[g].cycles(it, ms[g].x(), &mut saved[g]);
+                    }
+                });
+            } else {
+                it += 1;
+                each!(g, {
+                    ms[g].step::<S>();
+                });
+                each!(g, {
+                    st[g].settle(it, ms[g].x());
+                });
+            }
+            if k.detect_cycles && it == next_save {
+                each!(g, {
+                    st[g].save(ms[g].x(), &mut saved[g]);
+                });
+                next_save = next_save.saturating_mul(2);
+            }
+        }
+        for (g, st) in st.iter().enumerate() {
+            for i in 0..n {
+                let col = col0 + g * n + i;
+                if col >= w {
+                    break;
+                }
+                let c = st.count[i];
+                counts[col] = c;
+                total += u64::from(st.stopped[i]);
+                smooth[col] = if c < max_iter {
+                    if k.mandelbrot {
+                        let p = point(g, i);
+                        scalar.set_c(&Cx::new(p.0, p.1));
+                    }
+                    smooth_value::<S>(&mut scalar, c, st.escaped_at[i], k.ln_degree)
+                } else {
+                    f32::NAN
+                };
+            }
+        }
+        col0 += n * K;
     }
     total
 }
 
-/// Where each lane of a chunk stands.
+/// Where each lane of a vector stands.
 ///
-/// The hot tests are pure lane arithmetic with one horizontal OR, so they vectorise: lanes that
-/// are done get an infinite radius (so `n > b` never fires again: `∞ > ∞` and `NaN > ∞` are
-/// false) and a NaN saved point (so the cycle test never fires again). An active lane cannot be
-/// NaN without first exceeding its radius (NaN needs an ∞ first, and `∞ > b`), so `n > b` is the
-/// contract's `|x_k| > R`.
-struct LaneState<const N: usize> {
-    b: Lanes<N>,
-    remaining: usize,
-    count: [u32; N],
+/// The hot tests are one vector compare each; lanes that are done get an infinite radius (so
+/// `n > b` never fires again: `∞ > ∞` and `NaN > ∞` are false) and a NaN saved point (so the
+/// cycle test never fires again). An active lane cannot be NaN without first exceeding its
+/// radius (NaN needs an ∞ first, and `∞ > b`), so `n > b` is the contract's `|x_k| > R`.
+struct LaneState<L: Simd> {
+    b: L,
+    /// Bit `i` set while lane `i` runs.
+    remaining: u64,
+    count: [u32; 64],
     /// The step at which the lane stopped (escape or cycle), for throughput figures.
-    stopped: [u32; N],
-    escaped_at: [(f64, f64); N],
+    stopped: [u32; 64],
+    escaped_at: [(f64, f64); 64],
 }
 
-impl<const N: usize> LaneState<N> {
-    fn new(max_iter: u32, b: Lanes<N>) -> Self {
+impl<L: Simd> LaneState<L> {
+    fn new(max_iter: u32, b: L) -> Self {
         LaneState {
             b,
-            remaining: N,
-            count: [max_iter; N],
-            stopped: [max_iter; N],
-            escaped_at: [(0.0, 0.0); N],
+            remaining: if L::LANES == 64 {
+                u64::MAX
+            } else {
+                (1u64 << L::LANES) - 1
+            },
+            count: [max_iter; 64],
+            stopped: [max_iter; 64],
+            escaped_at: [(0.0, 0.0); 64],
         }
     }
 
-    fn done(&self, i: usize) -> bool {
-        self.b.0[i] == f64::INFINITY
+    fn running(&self) -> u64 {
+        self.remaining
     }
 
-    /// Lanes with `|x|² > b` escape at `it`.
+    fn stop(&mut self, i: usize, it: u32, at: Option<(f64, f64)>) {
+        self.remaining &= !(1 << i);
+        self.stopped[i] = it;
+        if let Some(x) = at {
+            self.count[i] = it;
+            self.escaped_at[i] = x;
+        }
+    }
+
+    /// Running lanes with `!(|x|² <= b)` escape at `it`.
     #[inline(always)]
-    fn settle(&mut self, it: u32, x: &Cx<Lanes<N>>) {
-        let mut any = false;
-        for i in 0..N {
-            let n = x.re.0[i] * x.re.0[i] + x.im.0[i] * x.im.0[i];
-            any |= n > self.b.0[i];
-        }
-        if any {
-            for i in 0..N {
-                let n = x.re.0[i] * x.re.0[i] + x.im.0[i] * x.im.0[i];
-                if n > self.b.0[i] {
-                    self.b.0[i] = f64::INFINITY;
-                    self.remaining -= 1;
-                    self.count[i] = it;
-                    self.stopped[i] = it;
-                    self.escaped_at[i] = (x.re.0[i], x.im.0[i]);
+    fn settle(&mut self, it: u32, x: &Cx<L>) {
+        let mut n = L::zero(&());
+        x.norm_sqr_into(&mut n);
+        let esc = n.nle_mask(&self.b) & self.running();
+        if esc != 0 {
+            for i in 0..L::LANES {
+                if esc >> i & 1 == 1 {
+                    self.stop(i, it, Some((x.re.lane(i), x.im.lane(i))));
                 }
             }
+            self.b.replace(esc, f64::INFINITY);
+        }
+    }
+
+    /// As [`LaneState::settle`] for `x = x_it` with `prev = x_{it−1}`, testing only `x`: a lane
+    /// beyond the radius at `it − 1` is beyond it at `it` as well, so no escape is missed.
+    /// Beyond `R` every scheme multiplies `|x|` by at least `1 + 2·10⁻¹²` (the radius in use
+    /// carries a 10⁻¹² margin over the proven one, docs/math.md §3), far above the 10⁻¹⁵ of
+    /// rounding; NaN, which needs an ∞ first, counts as beyond.
+    #[inline(always)]
+    fn settle_pair(&mut self, it: u32, prev: &Cx<L>, x: &Cx<L>) {
+        let mut n = L::zero(&());
+        x.norm_sqr_into(&mut n);
+        let esc = n.nle_mask(&self.b) & self.running();
+        if esc != 0 {
+            let mut np = L::zero(&());
+            prev.norm_sqr_into(&mut np);
+            let early = np.nle_mask(&self.b);
+            for i in 0..L::LANES {
+                if esc >> i & 1 == 1 {
+                    if early >> i & 1 == 1 {
+                        self.stop(i, it - 1, Some((prev.re.lane(i), prev.im.lane(i))));
+                    } else {
+                        self.stop(i, it, Some((x.re.lane(i), x.im.lane(i))));
+                    }
+                }
+            }
+            self.b.replace(esc, f64::INFINITY);
         }
     }
 
     /// Lanes back within `1e-13` of the saved iterate are on a cycle: they keep `max_iter`.
     #[inline(always)]
-    fn cycles(&mut self, it: u32, x: &Cx<Lanes<N>>, saved: &mut Cx<Lanes<N>>) {
-        let mut any = false;
-        for i in 0..N {
-            let dr = x.re.0[i] - saved.re.0[i];
-            let di = x.im.0[i] - saved.im.0[i];
-            any |= dr * dr + di * di < CYCLE_EPS_SQ;
-        }
-        if any {
-            for i in 0..N {
-                let dr = x.re.0[i] - saved.re.0[i];
-                let di = x.im.0[i] - saved.im.0[i];
-                if dr * dr + di * di < CYCLE_EPS_SQ {
-                    self.b.0[i] = f64::INFINITY;
-                    self.remaining -= 1;
-                    self.stopped[i] = it;
-                    saved.re.0[i] = f64::NAN;
+    fn cycles(&mut self, it: u32, x: &Cx<L>, saved: &mut Cx<L>) {
+        let mut d = x.clone();
+        d.sub_assign(saved);
+        let mut d2 = L::zero(&());
+        d.norm_sqr_into(&mut d2);
+        let cyc = d2.lt_mask(&L::from_f64(CYCLE_EPS_SQ, &()));
+        let cyc = cyc & self.running();
+        if cyc != 0 {
+            for i in 0..L::LANES {
+                if cyc >> i & 1 == 1 {
+                    self.stop(i, it, None);
                 }
             }
+            self.b.replace(cyc, f64::INFINITY);
+            saved.re.replace(cyc, f64::NAN);
         }
     }
 
     /// Saves `x` as the new reference point of the cycle test (done lanes stay NaN).
-    fn save(&self, x: &Cx<Lanes<N>>, saved: &mut Cx<Lanes<N>>) {
+    #[inline(always)]
+    fn save(&self, x: &Cx<L>, saved: &mut Cx<L>) {
         saved.clone_from(x);
-        for i in 0..N {
-            if self.done(i) {
-                saved.re.0[i] = f64::NAN;
-            }
+        let done = self.b.gt_mask(&L::from_f64(f64::MAX, &()));
+        if done != 0 {
+            saved.re.replace(done, f64::NAN);
         }
     }
 }

@@ -35,9 +35,17 @@ impl<const N: usize> PartialOrd for Lanes<N> {
     }
 }
 
+/// `for i in 0..N { e }`, written as blocks of 8 lanes (one AVX-512 register) so that each
+/// block becomes whole-register operations.
 macro_rules! lanewise {
     ($self:ident, $i:ident, $e:expr) => {
-        for $i in 0..N {
+        for blk in 0..N / 8 {
+            for j in 0..8 {
+                let $i = blk * 8 + j;
+                $e;
+            }
+        }
+        for $i in N / 8 * 8..N {
             $e;
         }
     };
@@ -141,4 +149,236 @@ impl<const N: usize> Real for Lanes<N> {
     fn is_sign_negative(&self) -> bool {
         self.0.iter().all(|x| x.is_sign_negative())
     }
+}
+
+/// A vector of pixels the engine can test lane by lane. The arithmetic comes from [`Real`];
+/// these are the few per-lane operations of the escape and cycle tests.
+pub trait Simd: Real<Ctx = ()> + Copy {
+    const LANES: usize;
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    fn lane(&self, i: usize) -> f64;
+    /// Bit `i` set where `self[i] > b[i]` (false for NaN).
+    fn gt_mask(&self, b: &Self) -> u64;
+    /// Bit `i` set where `self[i] < b[i]` (false for NaN).
+    fn lt_mask(&self, b: &Self) -> u64;
+    /// Bit `i` set where `!(self[i] <= b[i])` (true for NaN).
+    fn nle_mask(&self, b: &Self) -> u64;
+    /// Lanes whose bit is set in `mask` become `v`.
+    fn replace(&mut self, mask: u64, v: f64) {
+        let old = *self;
+        *self = Self::from_fn(|i| if mask >> i & 1 == 1 { v } else { old.lane(i) });
+    }
+}
+
+impl<const N: usize> Simd for Lanes<N> {
+    const LANES: usize = N;
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Lanes(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn lane(&self, i: usize) -> f64 {
+        self.0[i]
+    }
+    #[inline(always)]
+    fn gt_mask(&self, b: &Self) -> u64 {
+        (0..N).fold(0, |m, i| m | (u64::from(self.0[i] > b.0[i]) << i))
+    }
+    #[inline(always)]
+    fn lt_mask(&self, b: &Self) -> u64 {
+        (0..N).fold(0, |m, i| m | (u64::from(self.0[i] < b.0[i]) << i))
+    }
+    #[inline(always)]
+    fn nle_mask(&self, b: &Self) -> u64 {
+        (0..N).fold(0, |m, i| {
+            let beyond = self.0[i].partial_cmp(&b.0[i]).is_none_or(|o| o.is_gt());
+            m | (u64::from(beyond) << i)
+        })
+    }
+}
+
+/// Machine-vector lane types built on `std::arch`. The compiler treats them as single vector
+/// values, so a machine over them lives in SIMD registers (arrays of `f64` it splits and
+/// spills). Only the engine's kernels for the matching instruction set create them, after
+/// checking the CPU; each operation is the correctly rounded IEEE operation, exactly as `f64`.
+#[cfg(target_arch = "x86_64")]
+pub mod x86 {
+    use super::Simd;
+    use jungck_core::decimal::Decimal;
+    use jungck_core::real::Real;
+    use std::arch::x86_64::*;
+    use std::cmp::Ordering;
+
+    macro_rules! vector_real {
+        ($name:ident, $v:ty, $n:literal, $feat:literal, $set1:ident, $add:ident, $sub:ident,
+         $mul:ident, $div:ident, $sqrt:ident, $max:ident, $load:ident, $store:ident,
+         |$a:ident, $b:ident| gt $gt:expr, lt $lt:expr, nle $nle:expr) => {
+            /// See the module documentation.
+            #[derive(Clone, Copy, Debug)]
+            pub struct $name($v);
+
+            // SAFETY (for every `unsafe` block on this type): values exist only inside kernels
+            // compiled with this instruction set and entered after `is_x86_feature_detected!`.
+            impl $name {
+                #[inline(always)]
+                fn arr(&self) -> [f64; $n] {
+                    let mut a = [0.0; $n];
+                    unsafe { $store(a.as_mut_ptr(), self.0) };
+                    a
+                }
+                #[inline(always)]
+                fn from_arr(a: [f64; $n]) -> Self {
+                    $name(unsafe { $load(a.as_ptr()) })
+                }
+            }
+
+            impl PartialEq for $name {
+                fn eq(&self, o: &Self) -> bool {
+                    self.arr() == o.arr()
+                }
+            }
+
+            /// Uniform comparison, as for `Lanes`.
+            impl PartialOrd for $name {
+                fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+                    super::Lanes(self.arr()).partial_cmp(&super::Lanes(o.arr()))
+                }
+            }
+
+            impl Real for $name {
+                type Ctx = ();
+                fn precision(_: &()) -> u32 {
+                    53
+                }
+                fn ctx(&self) {}
+                fn type_name() -> &'static str {
+                    "f64-simd"
+                }
+                #[inline(always)]
+                fn from_f64(v: f64, _: &()) -> Self {
+                    $name(unsafe { $set1(v) })
+                }
+                fn from_decimal(d: &Decimal, ctx: &()) -> Self {
+                    Self::from_f64(f64::from_decimal(d, ctx), ctx)
+                }
+                fn to_f64(&self) -> f64 {
+                    self.arr()[0]
+                }
+                fn to_sci(&self, digits: usize) -> String {
+                    self.arr()[0].to_sci(digits)
+                }
+                #[inline(always)]
+                fn set(&mut self, a: &Self) {
+                    *self = *a;
+                }
+                #[inline(always)]
+                fn add_assign(&mut self, a: &Self) {
+                    self.0 = unsafe { $add(self.0, a.0) };
+                }
+                #[inline(always)]
+                fn sub_assign(&mut self, a: &Self) {
+                    self.0 = unsafe { $sub(self.0, a.0) };
+                }
+                #[inline(always)]
+                fn mul_assign(&mut self, a: &Self) {
+                    self.0 = unsafe { $mul(self.0, a.0) };
+                }
+                #[inline(always)]
+                fn div_assign(&mut self, a: &Self) {
+                    self.0 = unsafe { $div(self.0, a.0) };
+                }
+                #[inline(always)]
+                fn neg_assign(&mut self) {
+                    self.0 = unsafe { $sub($set1(-0.0), self.0) };
+                    // −0.0 − x flips the sign of every x, zeros included, like `-x`.
+                }
+                #[inline(always)]
+                fn mul2_assign(&mut self) {
+                    self.0 = unsafe { $add(self.0, self.0) };
+                }
+                fn abs_assign(&mut self) {
+                    *self = Self::from_arr(self.arr().map(f64::abs));
+                }
+                #[inline(always)]
+                fn sqrt_assign(&mut self) {
+                    self.0 = unsafe { $sqrt(self.0) };
+                }
+                #[inline(always)]
+                fn assign_add(&mut self, a: &Self, b: &Self) {
+                    self.0 = unsafe { $add(a.0, b.0) };
+                }
+                #[inline(always)]
+                fn assign_sub(&mut self, a: &Self, b: &Self) {
+                    self.0 = unsafe { $sub(a.0, b.0) };
+                }
+                #[inline(always)]
+                fn assign_mul(&mut self, a: &Self, b: &Self) {
+                    self.0 = unsafe { $mul(a.0, b.0) };
+                }
+                #[inline(always)]
+                fn add_mul(&mut self, a: &Self, b: &Self) {
+                    self.0 = unsafe { $add(self.0, $mul(a.0, b.0)) };
+                }
+                #[inline(always)]
+                fn sub_mul(&mut self, a: &Self, b: &Self) {
+                    self.0 = unsafe { $sub(self.0, $mul(a.0, b.0)) };
+                }
+                #[inline(always)]
+                fn max_assign(&mut self, a: &Self) {
+                    // max(self, a) lane-wise; radii are never NaN.
+                    self.0 = unsafe { $max(self.0, a.0) };
+                }
+                fn is_finite(&self) -> bool {
+                    self.arr().iter().all(|x| x.is_finite())
+                }
+                fn is_zero(&self) -> bool {
+                    self.arr().iter().all(|&x| x == 0.0)
+                }
+                fn is_sign_negative(&self) -> bool {
+                    self.arr().iter().all(|x| x.is_sign_negative())
+                }
+            }
+
+            impl Simd for $name {
+                const LANES: usize = $n;
+                #[inline(always)]
+                fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+                    Self::from_arr(std::array::from_fn(f))
+                }
+                #[inline(always)]
+                fn lane(&self, i: usize) -> f64 {
+                    self.arr()[i]
+                }
+                #[inline(always)]
+                fn gt_mask(&self, o: &Self) -> u64 {
+                    let ($a, $b) = (self.0, o.0);
+                    unsafe { $gt }
+                }
+                #[inline(always)]
+                fn lt_mask(&self, o: &Self) -> u64 {
+                    let ($a, $b) = (self.0, o.0);
+                    unsafe { $lt }
+                }
+                #[inline(always)]
+                fn nle_mask(&self, o: &Self) -> u64 {
+                    let ($a, $b) = (self.0, o.0);
+                    unsafe { $nle }
+                }
+            }
+        };
+    }
+
+    vector_real!(F64x8, __m512d, 8, "avx512f", _mm512_set1_pd, _mm512_add_pd, _mm512_sub_pd,
+        _mm512_mul_pd, _mm512_div_pd, _mm512_sqrt_pd, _mm512_max_pd, _mm512_loadu_pd,
+        _mm512_storeu_pd,
+        |a, b| gt u64::from(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(a, b)),
+        lt u64::from(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b)),
+        nle u64::from(_mm512_cmp_pd_mask::<_CMP_NLE_UQ>(a, b)));
+
+    vector_real!(F64x4, __m256d, 4, "avx2", _mm256_set1_pd, _mm256_add_pd, _mm256_sub_pd,
+        _mm256_mul_pd, _mm256_div_pd, _mm256_sqrt_pd, _mm256_max_pd, _mm256_loadu_pd,
+        _mm256_storeu_pd,
+        |a, b| gt _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(a, b)) as u64,
+        lt _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(a, b)) as u64,
+        nle _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NLE_UQ>(a, b)) as u64);
 }
