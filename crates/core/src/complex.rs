@@ -152,6 +152,21 @@ impl<R: Real> Cx<R> {
     pub fn assign_powi(&mut self, z: &Self, n: u32, s: &mut Scratch<R>) {
         debug_assert!(n >= 1);
         self.set(z);
+        // The small degrees written out: the same operations in the same order as the loop
+        // (so the same bits), without its data-dependent branches in the hot loop.
+        match n {
+            3 => {
+                self.sqr_assign(s);
+                self.mul_assign(z, s);
+                return;
+            }
+            4 => {
+                self.sqr_assign(s);
+                self.sqr_assign(s);
+                return;
+            }
+            _ => {}
+        }
         let top = 31 - n.leading_zeros();
         for bit in (0..top).rev() {
             self.sqr_assign(s);

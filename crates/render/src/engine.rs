@@ -253,42 +253,64 @@ fn row_kernel<S: Scheme, L: Simd, const K: usize>(
                 $(if $n < K { let $g = $n; $body })*
             };
         }
-        while st.iter().any(|s| s.remaining != 0) && it < max_iter {
-            if it + 2 <= max_iter {
-                // Two steps per escape test: x_{k−1} is kept, and a lane found beyond the radius
-                // at k is checked at k − 1 too, so the count is still the first such k.
-                let mut prev: [Cx<L>; K] = std::array::from_fn(|_| z0.clone());
-                each!(g, {
-                    ms[g].step::<S>();
-                });
-                each!(g, {
-                    prev[g].clone_from(ms[g].x());
-                });
-                each!(g, {
-                    ms[g].step::<S>();
-                });
-                it += 2;
-                each!(g, {
-                    st[g].settle_pair(it, &prev[g], ms[g].x());
-                    if k.detect_cycles {
-                        st[g].cycles(it, ms[g].x(), &mut saved[g]);
+        // The loop is instantiated once per common degree with the degree made known to the
+        // compiler, so the `n == 2` / `n == 3` / `n == 4` choice inside `T` is hoisted out of
+        // it (one branch per chunk, not per step).
+        macro_rules! iterate {
+            () => {
+                while st.iter().any(|s| s.remaining != 0) && it < max_iter {
+                    if it + 2 <= max_iter {
+                        // Two steps per escape test: x_{k−1} is kept, and a lane found beyond the radius
+                        // at k is checked at k − 1 too, so the count is still the first such k.
+                        let mut prev: [Cx<L>; K] = std::array::from_fn(|_| z0.clone());
+                        each!(g, {
+                            ms[g].step::<S>();
+                        });
+                        each!(g, {
+                            prev[g].clone_from(ms[g].x());
+                        });
+                        each!(g, {
+                            ms[g].step::<S>();
+                        });
+                        it += 2;
+                        each!(g, {
+                            st[g].settle_pair(it, &prev[g], ms[g].x());
+                            if k.detect_cycles {
+                                st[g].cycles(it, ms[g].x(), &mut saved[g]);
+                            }
+                        });
+                    } else {
+                        it += 1;
+                        each!(g, {
+                            ms[g].step::<S>();
+                        });
+                        each!(g, {
+                            st[g].settle(it, ms[g].x());
+                        });
                     }
-                });
-            } else {
-                it += 1;
-                each!(g, {
-                    ms[g].step::<S>();
-                });
-                each!(g, {
-                    st[g].settle(it, ms[g].x());
-                });
+                    if k.detect_cycles && it == next_save {
+                        each!(g, {
+                            st[g].save(ms[g].x(), &mut saved[g]);
+                        });
+                        next_save = next_save.saturating_mul(2);
+                    }
+                }
+            };
+        }
+        let degree = ms[0].degree();
+        match degree {
+            2..=4 => {
+                for m in &ms {
+                    // SAFETY: every machine is a clone of `template`, whose degree is `degree`.
+                    unsafe { std::hint::assert_unchecked(m.degree() == degree) };
+                }
+                match degree {
+                    2 => iterate!(),
+                    3 => iterate!(),
+                    _ => iterate!(),
+                }
             }
-            if k.detect_cycles && it == next_save {
-                each!(g, {
-                    st[g].save(ms[g].x(), &mut saved[g]);
-                });
-                next_save = next_save.saturating_mul(2);
-            }
+            _ => iterate!(),
         }
         for (g, st) in st.iter().enumerate() {
             for i in 0..n {
