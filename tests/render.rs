@@ -7,7 +7,7 @@ use jungck::core::real::Real;
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::Mpfr;
 use jungck::render::engine::count_scalar;
-use jungck::render::{EngineOptions, Plane, RenderSpec, View, render};
+use jungck::render::{EngineOptions, Isa, Plane, RenderSpec, View, render};
 
 const LIMIT: u64 = 1 << 30;
 
@@ -233,17 +233,16 @@ fn vector_engine_equals_the_scalar_machine_bit_for_bit() {
                     ..EngineOptions::default()
                 };
                 let fast = render(&s, plain, LIMIT).unwrap();
-                let portable = render(
-                    &s,
-                    EngineOptions {
-                        portable: true,
-                        ..plain
-                    },
-                    LIMIT,
-                )
-                .unwrap();
+                for isa in [Isa::Avx2, Isa::Portable] {
+                    let other = render(&s, EngineOptions { isa, ..plain }, LIMIT).unwrap();
+                    assert_eq!(fast.counts, other.counts, "{kind} n={n} {isa:?}");
+                    assert_eq!(
+                        fast.smooth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        other.smooth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                        "{kind} n={n} {isa:?}"
+                    );
+                }
                 let cycles = render(&s, EngineOptions::default(), LIMIT).unwrap();
-                assert_eq!(fast.counts, portable.counts, "{kind} n={n}");
                 assert_eq!(
                     fast.counts, cycles.counts,
                     "{kind} n={n}: cycle detection changed counts"

@@ -52,14 +52,25 @@ struct Kernel<'a> {
     detect_cycles: bool,
 }
 
+/// Instruction-set choice of the engine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// The widest the CPU supports (AVX-512, then AVX2, then portable).
+    Auto,
+    /// AVX2 even where AVX-512 is available (falls back to portable without AVX2).
+    Avx2,
+    /// Plain Rust lanes, no `std::arch`.
+    Portable,
+}
+
 /// Options of the engine that do not change the counts' definition.
 #[derive(Clone, Copy, Debug)]
 pub struct EngineOptions {
     pub transform: Transform,
     /// Recognise attracting cycles (on by default; off gives the plain loop, for comparison).
     pub detect_cycles: bool,
-    /// Force the portable lane width (tests of the dispatch).
-    pub portable: bool,
+    /// Which kernel to run (tests compare them; they must agree bit for bit).
+    pub isa: Isa,
 }
 
 impl Default for EngineOptions {
@@ -67,7 +78,7 @@ impl Default for EngineOptions {
         EngineOptions {
             transform: Transform::IDENTITY,
             detect_cycles: true,
-            portable: false,
+            isa: Isa::Auto,
         }
     }
 }
@@ -110,18 +121,18 @@ pub fn render(
         k: &'a Kernel<'b>,
         counts: &'a mut [u32],
         smooth: &'a mut [f32],
-        portable: bool,
+        isa: Isa,
     }
     impl WithScheme for Rows<'_, '_> {
         type Output = u64;
         fn run<S: Scheme>(self) -> u64 {
             let w = self.k.spec.view.width as usize;
-            let (k, portable) = (self.k, self.portable);
+            let (k, isa) = (self.k, self.isa);
             self.counts
                 .par_chunks_mut(w)
                 .zip(self.smooth.par_chunks_mut(w))
                 .enumerate()
-                .map(|(row, (c, s))| row_dispatch::<S>(k, row as u32, c, s, portable))
+                .map(|(row, (c, s))| row_dispatch::<S>(k, row as u32, c, s, isa))
                 .sum()
         }
     }
@@ -131,7 +142,7 @@ pub fn render(
             k: &k,
             counts: &mut counts,
             smooth: &mut smooth,
-            portable: opts.portable,
+            isa: opts.isa,
         },
     );
     Ok(Counts {
@@ -153,11 +164,11 @@ fn row_dispatch<S: Scheme>(
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
-    portable: bool,
+    isa: Isa,
 ) -> u64 {
     #[cfg(target_arch = "x86_64")]
-    if !portable {
-        if std::arch::is_x86_feature_detected!("avx512f") {
+    if isa != Isa::Portable {
+        if isa == Isa::Auto && std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F (checked just above).
             return unsafe { row_avx512::<S>(k, row, counts, smooth) };
         }
@@ -166,7 +177,7 @@ fn row_dispatch<S: Scheme>(
             return unsafe { row_avx2::<S>(k, row, counts, smooth) };
         }
     }
-    let _ = portable;
+    let _ = isa;
     row_kernel::<S, Lanes<4>, 2>(k, row, counts, smooth)
 }
 

@@ -15,6 +15,6 @@ pub mod pngmeta;
 pub mod symmetry;
 pub mod view;
 
-pub use engine::{Counts, EngineOptions, render};
+pub use engine::{Counts, EngineOptions, Isa, render};
 pub use output::{OutputError, check_writable, write_atomic, write_bytes_atomic};
 pub use view::{Plane, RenderSpec, Transform, View, ViewError};
