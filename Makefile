@@ -5,7 +5,7 @@ CARGO ?= cargo
 
 .PHONY: paper test bench deps
 
-# The main job: regenerate the seed paper's tables (and plots) into paper/.
+# The main job: regenerate the seed paper's tables, figures and index.html into paper/.
 paper: deps
 	$(CARGO) run --release -p jungck-cli -- paper --out paper
 
@@ -14,7 +14,7 @@ test: deps
 	$(CARGO) test --workspace --release
 
 bench: deps
-	$(CARGO) bench --bench iteration
+	$(CARGO) bench
 
 deps:
 	@command -v m4 >/dev/null 2>&1 || { \
