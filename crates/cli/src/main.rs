@@ -8,7 +8,7 @@ mod points_cmd;
 mod render_cmd;
 mod report;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 /// Jungck–Ishikawa fractals: orbits, fixed points, renders and deep zooms of the iteration
@@ -46,7 +46,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let parsed = Cli::command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m).map(|cli| (cli, m)));
+    let (cli, matches) = match parsed {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
@@ -74,8 +77,8 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Orbit(a) => orbit_cmd::run(a),
         Command::Paper(a) => paper_cmd::run(a),
-        Command::Mandelbrot(a) => render_cmd::mandelbrot(a),
-        Command::Julia(a) => render_cmd::julia(a),
+        Command::Mandelbrot(a) => render_cmd::mandelbrot(a, &typed(&matches, "mandelbrot")),
+        Command::Julia(a) => render_cmd::julia(a, &typed(&matches, "julia")),
         Command::Rerender(a) => render_cmd::rerender(a),
         Command::FixedPoints(a) => points_cmd::fixed_points(a),
         Command::Converge(a) => points_cmd::converge(a),
@@ -86,11 +89,24 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<args::UsageError>().is_some() {
+            if e.downcast_ref::<render_cmd::Interrupted>().is_some() {
+                ExitCode::from(130)
+            } else if e.downcast_ref::<args::UsageError>().is_some() {
                 ExitCode::from(2)
             } else {
                 ExitCode::FAILURE
             }
         }
     }
+}
+
+/// The ids of the options of `sub` that were typed on the command line (not defaults).
+fn typed<'a>(matches: &'a clap::ArgMatches, sub: &str) -> Vec<&'a str> {
+    let Some(m) = matches.subcommand_matches(sub) else {
+        return Vec::new();
+    };
+    m.ids()
+        .map(|id| id.as_str())
+        .filter(|id| m.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+        .collect()
 }

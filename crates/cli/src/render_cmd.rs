@@ -6,12 +6,15 @@ use anyhow::{Context, Result};
 use clap::Args;
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::{SchemeKind, SchemeParams};
+use jungck_render::checkpoint;
 use jungck_render::colour::{Colouring, Palette, Scale, colourize};
 use jungck_render::frame::auto_frame;
 use jungck_render::npy::npy_u32;
 use jungck_render::pngmeta::{PARAMS_KEY, encode_png_with_text, read_png_text};
 use jungck_render::view::{MAX_SIDE, default_memory_limit};
-use jungck_render::{EngineOptions, Plane, RenderSpec, View, render};
+use jungck_render::{
+    EngineOptions, Partial, Plane, RenderControl, RenderSpec, View, render, render_into,
+};
 use std::path::{Path, PathBuf};
 
 /// Version of the parameter text stored in PNGs; newer files are refused with a clear error.
@@ -78,6 +81,57 @@ pub struct ImageArgs {
     /// Also write the raw counts as a NumPy <u4 array of shape (height, width).
     #[arg(long)]
     pub counts: Option<PathBuf>,
+    /// Take every render parameter from this file (written by --save-params; coordinates as
+    /// strings, so no digit is lost); options that would contradict it are refused.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Write the render's parameters to this file (atomically), to edit or reuse with --params.
+    #[arg(long)]
+    pub save_params: Option<PathBuf>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// How a render runs (never what it computes).
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Memory the render may use, e.g. 8G, 512M (default: half the machine's RAM).
+    #[arg(long, value_parser = parse_bytes)]
+    pub max_memory: Option<u64>,
+    /// Continue an interrupted render from its checkpoint (OUT.jungck-checkpoint).
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar and no summary line.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+    /// Report the kernel, threads, timing and throughput.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
+}
+
+/// `123`, `64K`, `512M`, `8G` (powers of 1024).
+pub fn parse_bytes(s: &str) -> Result<u64, String> {
+    let msg = || "must be a size in bytes such as 8G, 512M or 1048576".to_string();
+    let t = s.trim();
+    let (num, mult) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => {
+            let m = match c.to_ascii_uppercase() {
+                'K' => 1u64 << 10,
+                'M' => 1 << 20,
+                'G' => 1 << 30,
+                'T' => 1 << 40,
+                _ => return Err(msg()),
+            };
+            (&t[..i], m)
+        }
+        _ => (t, 1),
+    };
+    let v: u64 = num.trim().parse().map_err(|_| msg())?;
+    let bytes = v.checked_mul(mult).ok_or_else(msg)?;
+    if bytes == 0 {
+        return Err(msg());
+    }
+    Ok(bytes)
 }
 
 #[derive(Args, Debug, Clone)]
@@ -108,6 +162,38 @@ pub struct RerenderArgs {
     /// Also write the raw counts.
     #[arg(long)]
     pub counts: Option<PathBuf>,
+    /// Write the image's parameters to this file.
+    #[arg(long)]
+    pub save_params: Option<PathBuf>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// A render stopped by Ctrl-C or SIGTERM; its checkpoint is saved (exit status 130).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "interrupted after {done} of {total} rows; the finished rows are saved in {checkpoint}: run \
+     the same command with --resume to finish"
+)]
+pub struct Interrupted {
+    pub done: usize,
+    pub total: usize,
+    pub checkpoint: String,
+}
+
+/// Set by the Ctrl-C / SIGTERM handler; renders stop at the next batch of rows.
+static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn install_interrupt_handler() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            if CANCEL.swap(true, std::sync::atomic::Ordering::SeqCst) {
+                // A second interrupt: stop now (atomic outputs leave at most a temp file).
+                std::process::exit(130);
+            }
+        });
+    });
 }
 
 /// A fully determined image: what `rerender` reads back.
@@ -158,23 +244,26 @@ impl Job {
             .collect()
     }
 
-    /// Parses [`Job::to_text`]'s format; every value goes through the same validation as the
-    /// command line.
+    /// Parses a parameter file (TOML: `key = "value"` or numbers; the format of
+    /// [`Job::to_text`]); every value goes through the same validation as the command line.
     pub fn from_text(text: &str) -> Result<Job, UsageError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            UsageError(format!("parameters are not valid TOML: {}", e.message()))
+        })?;
         let mut map = std::collections::BTreeMap::new();
-        for (i, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            let (k, v) = line.split_once('=').ok_or_else(|| {
-                UsageError(format!(
-                    "parameters line {}: expected key = \"value\"",
-                    i + 1
-                ))
-            })?;
-            let v = v.trim().trim_matches('"').to_string();
-            map.insert(k.trim().to_string(), v);
+        for (k, v) in &table {
+            let v = match v {
+                toml::Value::String(s) => s.clone(),
+                toml::Value::Integer(i) => i.to_string(),
+                toml::Value::Float(f) => f.to_string(),
+                other => {
+                    return Err(UsageError(format!(
+                        "parameter {k:?}: expected a string or a number, found {}",
+                        other.type_str()
+                    )));
+                }
+            };
+            map.insert(k.clone(), v);
         }
         const KNOWN: [&str; 20] = [
             "version", "plane", "scheme", "n", "alpha", "beta", "gamma", "jungck_s", "jungck_t",
@@ -251,23 +340,114 @@ impl Job {
     }
 }
 
-/// The PNG bytes (with parameters) and the counts of a job.
+/// The PNG bytes (with parameters) and the counts of a finished render.
+pub fn encode_job(job: &Job, counts: &jungck_render::Counts) -> Result<Vec<u8>> {
+    let img = colourize(counts, &job.colouring);
+    let text = job.to_text();
+    let software = format!("jungck {}", env!("CARGO_PKG_VERSION"));
+    encode_png_with_text(&img, &[(PARAMS_KEY, &text), ("Software", &software)])
+        .map_err(|e| anyhow::anyhow!("PNG encoding failed: {e}"))
+}
+
+/// Renders a job in one go (the paper's figures).
 pub fn render_job(job: &Job) -> Result<(Vec<u8>, jungck_render::Counts)> {
     let counts = render(&job.spec, EngineOptions::default(), default_memory_limit())
         .map_err(|e| UsageError(e.to_string()))?;
-    let img = colourize(&counts, &job.colouring);
-    let text = job.to_text();
-    let software = format!("jungck {}", env!("CARGO_PKG_VERSION"));
-    let png = encode_png_with_text(&img, &[(PARAMS_KEY, &text), ("Software", &software)])
-        .map_err(|e| anyhow::anyhow!("PNG encoding failed: {e}"))?;
+    let png = encode_job(job, &counts)?;
     Ok((png, counts))
 }
 
-fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>) -> Result<()> {
+/// Seconds between checkpoints of a long render.
+const CHECKPOINT_EVERY: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// Renders `job` into `out` (and `counts_path`), resumable and interruptible: a checkpoint of
+/// the finished rows is kept beside the output while it runs and on Ctrl-C, and removed when
+/// the outputs are in place. Nothing is written over an output until the render is complete.
+fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArgs) -> Result<()> {
     for p in std::iter::once(out).chain(counts_path) {
         jungck_render::check_writable(p).map_err(|e| UsageError(e.to_string()))?;
     }
-    let (png, counts) = render_job(job)?;
+    let limit = run.max_memory.unwrap_or_else(default_memory_limit);
+    let text = job.to_text();
+    let cp = checkpoint::checkpoint_path(out);
+    let mut partial = Partial::new(&job.spec, limit).map_err(|e| UsageError(e.to_string()))?;
+    if run.resume {
+        match std::fs::read(&cp) {
+            Ok(bytes) => {
+                let (saved, p) = checkpoint::load(&bytes)
+                    .map_err(|e| UsageError(format!("{}: {e}", cp.display())))?;
+                if saved != text {
+                    return Err(UsageError(format!(
+                        "{} belongs to a different render (its parameters differ from this \
+                         command's); delete it or repeat the original command",
+                        cp.display()
+                    ))
+                    .into());
+                }
+                partial = p;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                if !run.quiet {
+                    eprintln!(
+                        "no checkpoint {}: starting from the first row",
+                        cp.display()
+                    );
+                }
+            }
+            Err(e) => return Err(UsageError(format!("cannot read {}: {e}", cp.display())).into()),
+        }
+    }
+    install_interrupt_handler();
+    let start = std::time::Instant::now();
+    let total = partial.done.len();
+    let bar = std::sync::OnceLock::<indicatif::ProgressBar>::new();
+    let last_cp = std::sync::Mutex::new(std::time::Instant::now());
+    let cp_error = std::sync::Mutex::new(None::<String>);
+    let after = |p: &Partial| {
+        if !run.quiet && start.elapsed().as_secs_f64() > 1.0 {
+            let b = bar.get_or_init(|| {
+                let b = indicatif::ProgressBar::new(total as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} rows  {elapsed_precise} elapsed, ETA {eta}",
+                    )
+                    .expect("valid template"),
+                );
+                b
+            });
+            b.set_position(p.rows_done() as u64);
+        }
+        let mut last = last_cp.lock().expect("not poisoned");
+        if last.elapsed() > CHECKPOINT_EVERY && !p.is_complete() {
+            if let Err(e) = checkpoint::save(&cp, &text, p) {
+                *cp_error.lock().expect("not poisoned") = Some(e.to_string());
+            }
+            *last = std::time::Instant::now();
+        }
+    };
+    let ctl = RenderControl {
+        cancel: Some(&CANCEL),
+        after_batch: Some(&after),
+    };
+    let complete = render_into(&job.spec, EngineOptions::default(), &mut partial, &ctl)
+        .map_err(|e| UsageError(e.to_string()))?;
+    if let Some(b) = bar.get() {
+        b.finish_and_clear();
+    }
+    if let Some(e) = cp_error.lock().expect("not poisoned").take() {
+        eprintln!("warning: could not write the checkpoint: {e}");
+    }
+    if !complete {
+        checkpoint::save(&cp, &text, &partial)?;
+        return Err(Interrupted {
+            done: partial.rows_done(),
+            total,
+            checkpoint: cp.display().to_string(),
+        }
+        .into());
+    }
+    let counts = partial.into_counts();
+    let png = encode_job(job, &counts)?;
     if let Some(p) = counts_path {
         jungck_render::write_bytes_atomic(
             p,
@@ -275,7 +455,50 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>) -> Result<()
         )?;
     }
     jungck_render::write_bytes_atomic(out, &png)?;
+    let _ = std::fs::remove_file(&cp);
+    if run.verbose {
+        let secs = start.elapsed().as_secs_f64();
+        eprintln!(
+            "kernel {}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s)",
+            kernel_name(),
+            rayon::current_num_threads(),
+            counts.width,
+            counts.height,
+            counts.iterations,
+            counts.iterations as f64 / secs.max(1e-9)
+        );
+    }
     Ok(())
+}
+
+fn kernel_name() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "f64 AVX-512 (8 lanes x 4 machines)";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "f64 AVX2 (4 lanes x 4 machines)";
+        }
+    }
+    "f64 portable (4 lanes x 2 machines)"
+}
+
+fn save_params(job: &Job, path: Option<&Path>) -> Result<()> {
+    if let Some(p) = path {
+        jungck_render::write_bytes_atomic(p, job.to_text().as_bytes())?;
+    }
+    Ok(())
+}
+
+fn load_params(path: &Path) -> Result<Job, UsageError> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        UsageError(format!(
+            "cannot read the parameter file {}: {e}",
+            path.display()
+        ))
+    })?;
+    Job::from_text(&text).map_err(|e| UsageError(format!("{}: {}", path.display(), e.0)))
 }
 
 fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
@@ -292,7 +515,7 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
         max_iter: image.max_iter,
         bailout: image.bailout.clone(),
     };
-    let limit = default_memory_limit();
+    let limit = image.run.max_memory.unwrap_or_else(default_memory_limit);
     // Refuse impossible sizes before the framing pre-pass.
     spec.view
         .validate(limit)
@@ -328,24 +551,57 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
     })
 }
 
-pub fn mandelbrot(a: &MandelbrotArgs) -> Result<()> {
-    let job = job_from(&a.image, Plane::Mandelbrot { z0: a.z0.clone() })?;
-    let out = a
-        .image
-        .out
-        .clone()
-        .unwrap_or_else(|| "mandelbrot.png".into());
-    write_outputs(&job, &out, a.image.counts.as_deref())?;
-    eprintln!("wrote {} ({})", out.display(), describe(&job));
+/// Options that a parameter file fixes: giving one of them with --params is refused, so that
+/// nothing the user typed is silently ignored.
+const FROM_PARAMS: [&str; 18] = [
+    "scheme", "n", "alpha", "beta", "gamma", "s", "t", "center", "radius", "width", "height",
+    "max_iter", "bailout", "palette", "scale", "period", "z0", "c",
+];
+
+fn plane_job(image: &ImageArgs, plane: Plane, given: &[&str]) -> Result<Job> {
+    let Some(path) = &image.params else {
+        return job_from(image, plane);
+    };
+    if let Some(flag) = given.iter().find(|g| FROM_PARAMS.contains(g)) {
+        return Err(UsageError(format!(
+            "--{} conflicts with --params {}: the parameter file fixes it (edit the file instead)",
+            flag.replace('_', "-"),
+            path.display()
+        ))
+        .into());
+    }
+    let job = load_params(path)?;
+    if job.spec.plane.name() != plane.name() {
+        return Err(UsageError(format!(
+            "{} describes a {} render, not a {} one",
+            path.display(),
+            job.spec.plane.name(),
+            plane.name()
+        ))
+        .into());
+    }
+    Ok(job)
+}
+
+fn run_image(image: &ImageArgs, job: &Job, default_out: &str) -> Result<()> {
+    let out = image.out.clone().unwrap_or_else(|| default_out.into());
+    save_params(job, image.save_params.as_deref())?;
+    write_outputs(job, &out, image.counts.as_deref(), &image.run)?;
+    if !image.run.quiet {
+        eprintln!("wrote {} ({})", out.display(), describe(job));
+    }
     Ok(())
 }
 
-pub fn julia(a: &JuliaArgs) -> Result<()> {
-    let job = job_from(&a.image, Plane::Julia { c: a.c.clone() })?;
-    let out = a.image.out.clone().unwrap_or_else(|| "julia.png".into());
-    write_outputs(&job, &out, a.image.counts.as_deref())?;
-    eprintln!("wrote {} ({})", out.display(), describe(&job));
-    Ok(())
+/// `given`: the ids of the options typed on the command line (to check against --params).
+pub fn mandelbrot(a: &MandelbrotArgs, given: &[&str]) -> Result<()> {
+    let job = plane_job(&a.image, Plane::Mandelbrot { z0: a.z0.clone() }, given)?;
+    run_image(&a.image, &job, "mandelbrot.png")
+}
+
+pub fn julia(a: &JuliaArgs, given: &[&str]) -> Result<()> {
+    let job = plane_job(&a.image, Plane::Julia { c: a.c.clone() }, given)?;
+    run_image(&a.image, &job, "julia.png")
 }
 
 fn describe(job: &Job) -> String {
@@ -380,7 +636,10 @@ pub fn rerender(a: &RerenderArgs) -> Result<()> {
             .unwrap_or("image");
         a.image.with_file_name(format!("{stem}-rerender.png"))
     });
-    write_outputs(&job, &out, a.counts.as_deref())?;
-    eprintln!("wrote {}", out.display());
+    save_params(&job, a.save_params.as_deref())?;
+    write_outputs(&job, &out, a.counts.as_deref(), &a.run)?;
+    if !a.run.quiet {
+        eprintln!("wrote {}", out.display());
+    }
     Ok(())
 }

@@ -568,3 +568,151 @@ fn bad_render_requests_fail_before_touching_files() {
     assert!(stderr(&o).contains("/nonexistent"));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn interrupted_render_leaves_no_output_and_resumes_to_the_same_bytes() {
+    let d = scratch("sigint");
+    let args = |out: &std::path::Path, npy: &std::path::Path| -> Vec<String> {
+        [
+            "julia",
+            "--scheme",
+            "picard",
+            "--c",
+            "0.25",
+            "--center",
+            "0",
+            "--radius",
+            "1",
+            "--width",
+            "400",
+            "--height",
+            "300",
+            "--max-iter",
+            "100000",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([
+            out.display().to_string(),
+            "--counts".into(),
+            npy.display().to_string(),
+        ])
+        .collect()
+    };
+    let (full_png, full_npy) = (d.join("full.png"), d.join("full.npy"));
+    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(args(&full_png, &full_npy))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let (png, npy) = (d.join("cut.png"), d.join("cut.npy"));
+    let child = Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(args(&png, &npy))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    assert!(!png.exists() && !npy.exists(), "no partial output");
+    let checkpoint = d.join("cut.png.jungck-checkpoint");
+    assert!(checkpoint.exists());
+    let mut names: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["cut.png.jungck-checkpoint", "full.npy", "full.png"],
+        "no temp files"
+    );
+
+    let mut resume = args(&png, &npy);
+    resume.push("--resume".into());
+    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(&resume)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(&png).unwrap(),
+        std::fs::read(&full_png).unwrap()
+    );
+    assert_eq!(
+        std::fs::read(&npy).unwrap(),
+        std::fs::read(&full_npy).unwrap()
+    );
+    assert!(
+        !checkpoint.exists(),
+        "the checkpoint is removed once the outputs are in place"
+    );
+    // A checkpoint never resumes a different render.
+    std::fs::write(&checkpoint, b"JUNGCK-CHECKPOINT 1\ngarbage").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(&resume)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(&png).unwrap(),
+        std::fs::read(&full_png).unwrap()
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn parameter_files_round_trip_and_refuse_what_they_cannot_honour() {
+    let d = scratch("params");
+    let (a, b, p) = (d.join("a.png"), d.join("b.png"), d.join("a.toml"));
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let o = jungck(&[
+        "julia",
+        "--n",
+        "3",
+        "--c",
+        "-0.2+0.5i",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--out",
+        &s(&a),
+        "--save-params",
+        &s(&p),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = jungck(&["julia", "--params", &s(&p), "--out", &s(&b)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let text = std::fs::read_to_string(&p).unwrap();
+    let cases: Vec<(String, &str)> = vec![
+        (
+            text.replace("version = \"1\"", "version = \"2\""),
+            "newer jungck",
+        ),
+        (format!("{text}colour = \"red\"\n"), "unknown parameter"),
+        (text.replace("n = \"3\"", "n = \"99\""), "2 <= n <= 64"),
+        (
+            "width = [1, 2]\n".to_string(),
+            "expected a string or a number",
+        ),
+        ("this is not toml".to_string(), "not valid TOML"),
+    ];
+    for (bad, want) in cases {
+        std::fs::write(&p, bad).unwrap();
+        let o = jungck(&["julia", "--params", &s(&p), "--out", &s(&b)]);
+        assert_eq!(o.status.code(), Some(2), "{want}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{want}: {}", stderr(&o));
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

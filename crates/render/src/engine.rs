@@ -89,14 +89,75 @@ pub fn render(
     opts: EngineOptions,
     memory_limit: u64,
 ) -> Result<Counts, ViewError> {
-    spec.view.validate(memory_limit)?;
-    if spec.max_iter == 0 || spec.max_iter == u32::MAX {
-        return Err(ViewError::Invalid {
-            name: "max-iter",
-            value: spec.max_iter.to_string(),
-            allowed: format!("must be from 1 to {}", u32::MAX - 1),
-        });
+    let mut partial = Partial::new(spec, memory_limit)?;
+    render_into(spec, opts, &mut partial, &RenderControl::default())?;
+    Ok(partial.into_counts())
+}
+
+/// A render in progress: the rows done so far. Rows are independent, so a render interrupted
+/// and resumed from a `Partial` gives the same bytes as one that ran through.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partial {
+    pub counts: Counts,
+    /// `done[row]`: the row's counts and smooth values are final.
+    pub done: Vec<bool>,
+}
+
+impl Partial {
+    /// An empty render of `spec`, after validating it (sizes, radius, memory).
+    pub fn new(spec: &RenderSpec, memory_limit: u64) -> Result<Partial, ViewError> {
+        spec.view.validate(memory_limit)?;
+        if spec.max_iter == 0 || spec.max_iter == u32::MAX {
+            return Err(ViewError::Invalid {
+                name: "max-iter",
+                value: spec.max_iter.to_string(),
+                allowed: format!("must be from 1 to {}", u32::MAX - 1),
+            });
+        }
+        let (w, h) = (spec.view.width as usize, spec.view.height as usize);
+        Ok(Partial {
+            counts: Counts {
+                width: spec.view.width,
+                height: spec.view.height,
+                counts: vec![0; w * h],
+                smooth: vec![0.0; w * h],
+                iterations: 0,
+                max_iter: spec.max_iter,
+            },
+            done: vec![false; h],
+        })
     }
+
+    pub fn rows_done(&self) -> usize {
+        self.done.iter().filter(|&&d| d).count()
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.done.iter().all(|&d| d)
+    }
+
+    pub fn into_counts(self) -> Counts {
+        self.counts
+    }
+}
+
+/// How a caller steers a long render: a flag to stop at the next batch of rows, and a callback
+/// after every batch (progress bars, checkpoints).
+#[derive(Default)]
+pub struct RenderControl<'a> {
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    pub after_batch: Option<&'a (dyn Fn(&Partial) + Sync)>,
+}
+
+
+/// Renders the rows of `partial` that are not done yet, in batches of rows spread over the
+/// cores; stops early (returning `Ok(false)`) when the cancel flag is raised.
+pub fn render_into(
+    spec: &RenderSpec,
+    opts: EngineOptions,
+    partial: &mut Partial,
+    ctl: &RenderControl,
+) -> Result<bool, ViewError> {
     let f = |d| f64::from_decimal(d, &());
     let (c, z0, mandelbrot) = match &spec.plane {
         Plane::Julia { c } => ((f(&c.re), f(&c.im)), (0.0, 0.0), false),
@@ -115,44 +176,69 @@ pub fn render(
         detect_cycles: opts.detect_cycles,
     };
     let (w, h) = (spec.view.width as usize, spec.view.height as usize);
-    let mut counts = vec![0u32; w * h];
-    let mut smooth = vec![0f32; w * h];
+    if partial.counts.counts.len() != w * h || partial.done.len() != h {
+        return Err(ViewError::Invalid {
+            name: "resume state",
+            value: format!("{}x{}", partial.counts.width, partial.counts.height),
+            allowed: format!("must match the view, {w}x{h}"),
+        });
+    }
     struct Rows<'a, 'b> {
         k: &'a Kernel<'b>,
-        counts: &'a mut [u32],
-        smooth: &'a mut [f32],
+        rows: Vec<(usize, &'a mut [u32], &'a mut [f32])>,
         isa: Isa,
     }
     impl WithScheme for Rows<'_, '_> {
         type Output = u64;
         fn run<S: Scheme>(self) -> u64 {
-            let w = self.k.spec.view.width as usize;
             let (k, isa) = (self.k, self.isa);
-            self.counts
-                .par_chunks_mut(w)
-                .zip(self.smooth.par_chunks_mut(w))
-                .enumerate()
-                .map(|(row, (c, s))| row_dispatch::<S>(k, row as u32, c, s, isa))
+            self.rows
+                .into_par_iter()
+                .map(|(row, c, s)| row_dispatch::<S>(k, row as u32, c, s, isa))
                 .sum()
         }
     }
-    let iterations = dispatch(
-        spec.params.kind,
-        Rows {
-            k: &k,
-            counts: &mut counts,
-            smooth: &mut smooth,
-            isa: opts.isa,
-        },
-    );
-    Ok(Counts {
-        width: spec.view.width,
-        height: spec.view.height,
-        counts,
-        smooth,
-        iterations,
-        max_iter: spec.max_iter,
-    })
+    // Batches of a few rows per core keep cancellation and checkpoints prompt.
+    let batch = (rayon::current_num_threads() * 4).max(1);
+    let todo: Vec<usize> = (0..h).filter(|&r| !partial.done[r]).collect();
+    for chunk in todo.chunks(batch) {
+        if ctl
+            .cancel
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+        {
+            return Ok(false);
+        }
+        let Partial { counts, done } = partial;
+        let mut rows = Vec::with_capacity(chunk.len());
+        let mut wanted = chunk.iter().copied().peekable();
+        for (row, (c, s)) in counts
+            .counts
+            .chunks_mut(w)
+            .zip(counts.smooth.chunks_mut(w))
+            .enumerate()
+        {
+            if wanted.peek() == Some(&row) {
+                wanted.next();
+                rows.push((row, c, s));
+            }
+        }
+        let iterations = dispatch(
+            spec.params.kind,
+            Rows {
+                k: &k,
+                rows,
+                isa: opts.isa,
+            },
+        );
+        counts.iterations += iterations;
+        for &r in chunk {
+            done[r] = true;
+        }
+        if let Some(cb) = ctl.after_batch {
+            cb(partial);
+        }
+    }
+    Ok(true)
 }
 
 /// The widest kernel this CPU runs. `K` independent machines of one SIMD register each are

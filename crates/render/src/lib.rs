@@ -3,6 +3,7 @@
 //!
 //! Like `jungck-core`, this crate never depends on rug (see `docs/ARCHITECTURE.md`).
 
+pub mod checkpoint;
 pub mod colour;
 pub mod engine;
 pub mod font;
@@ -15,6 +16,6 @@ pub mod pngmeta;
 pub mod symmetry;
 pub mod view;
 
-pub use engine::{Counts, EngineOptions, Isa, render};
+pub use engine::{Counts, EngineOptions, Isa, Partial, RenderControl, render, render_into};
 pub use output::{OutputError, check_writable, write_atomic, write_bytes_atomic};
 pub use view::{Plane, RenderSpec, Transform, View, ViewError};

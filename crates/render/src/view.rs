@@ -90,6 +90,23 @@ impl View {
         if !cr.is_finite() || !ci.is_finite() {
             return Err(invalid("center", &self.center, "must be finite in f64"));
         }
+        // Pixels must be distinguishable in f64: at least 2^-48 of the largest coordinate apart
+        // (16 ulps), or neighbouring pixels would start from the same or barely different points.
+        let scale = cr.abs().max(ci.abs()).max(r);
+        let min_step = scale * 2f64.powi(-48);
+        if self.step() < min_step {
+            let min_radius = min_step * f64::from(self.height) / 2.0;
+            return Err(invalid(
+                "radius",
+                &self.radius,
+                &format!(
+                    "is too small for f64 at this centre: pixels {:.2e} apart are below f64's resolution \
+                     there; use a radius of at least {min_radius:.1e} (a perturbation engine for \
+                     deeper zooms is not built yet)",
+                    self.step()
+                ),
+            ));
+        }
         let need = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
         if need > limit {
             return Err(ViewError::TooLarge {
