@@ -262,3 +262,41 @@ fn the_papers_limits_to_200_certified_digits() {
         assert!((end.abs() - limit.point.z.re.to_f64()).abs() < 1e-3);
     }
 }
+
+mod properties {
+    //! The generic formulas in f64 against MPFR-256 on random inputs: one step of every scheme.
+    use super::*;
+    use jungck::core::scheme::Machine;
+    use proptest::prelude::*;
+
+    fn weight() -> impl Strategy<Value = String> {
+        (1u32..=1000).prop_map(|k| format!("{}", f64::from(k) / 1000.0))
+    }
+
+    proptest! {
+        #[test]
+        fn one_step_in_f64_matches_mpfr(
+            kind in 0usize..10, n in 2u32..=4,
+            a in weight(), b in weight(), g in weight(),
+            x in (-1.0f64..1.0, -1.0f64..1.0), c in (-1.0f64..1.0, -1.0f64..1.0),
+        ) {
+            let d = |s: &str| s.parse::<jungck::core::Decimal>().unwrap();
+            let p = SchemeParams::new(SchemeKind::ALL[kind], n, d(&a), d(&b), d(&g)).unwrap();
+            let step = |bits: u32| -> (f64, f64) {
+                let cm = Cx::<Mpfr>::from_f64(c.0, c.1, &bits);
+                let mut m = Machine::new(&p, &cm, &bits);
+                m.set_x(&Cx::from_f64(x.0, x.1, &bits));
+                m.steps(p.kind, 1);
+                m.x().to_f64()
+            };
+            let mut m = Machine::<f64>::new(&p, &Cx::new(c.0, c.1), &());
+            m.set_x(&Cx::new(x.0, x.1));
+            m.steps(p.kind, 1);
+            let got = m.x().to_f64();
+            let want = step(256);
+            // Each value in a step is at most 2^6 in modulus here; a few dozen roundings.
+            let tol = 1e-13 * (1.0 + want.0.hypot(want.1));
+            prop_assert!((got.0 - want.0).hypot(got.1 - want.1) <= tol, "{got:?} vs {want:?}");
+        }
+    }
+}

@@ -643,3 +643,55 @@ pub fn rerender(a: &RerenderArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// The parameter-file loader: round trips, and no panic on any text (run long with
+/// `PROPTEST_CASES=… cargo test --release -p jungck-cli --bin jungck fuzz_`).
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sample() -> Job {
+        Job {
+            spec: RenderSpec {
+                params: SchemeParams::jungck_ishikawa(3, "0.4", "0.6").unwrap(),
+                plane: Plane::Julia {
+                    c: "-0.2+0.5i".parse().unwrap(),
+                },
+                view: View {
+                    center: "-1.7497219838672733402845167860981408+0.0000000000000000318721498132i"
+                        .parse()
+                        .unwrap(),
+                    radius: "0.25".parse().unwrap(),
+                    width: 320,
+                    height: 200,
+                },
+                max_iter: 777,
+                bailout: Some("100".parse().unwrap()),
+            },
+            colouring: Colouring::default(),
+        }
+    }
+
+    #[test]
+    fn parameter_text_round_trips_exactly() {
+        let job = sample();
+        assert_eq!(Job::from_text(&job.to_text()).unwrap(), job);
+    }
+
+    proptest! {
+        #[test]
+        fn fuzz_any_text(s in "\\PC{0,300}") {
+            let _ = Job::from_text(&s);
+        }
+
+        #[test]
+        fn fuzz_edited_parameter_files(line in 0usize..25, junk in "[ -~]{0,40}") {
+            let text = sample().to_text();
+            let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+            let n = lines.len();
+            lines[line % n] = junk;
+            let _ = Job::from_text(&lines.join("\n"));
+        }
+    }
+}

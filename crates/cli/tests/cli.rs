@@ -457,6 +457,25 @@ fn renders_are_byte_identical_at_any_thread_count_and_rerender_exactly() {
         outputs.push((std::fs::read(&png).unwrap(), std::fs::read(&npy).unwrap()));
     }
     assert_eq!(outputs[0], outputs[1]);
+    let json: Vec<Vec<u8>> = ["1", "2"]
+        .iter()
+        .map(|t| {
+            jungck_env(
+                &[
+                    "fixed-points",
+                    "--n",
+                    "5",
+                    "--digits",
+                    "60",
+                    "--format",
+                    "json",
+                ],
+                t,
+            )
+            .stdout
+        })
+        .collect();
+    assert_eq!(json[0], json[1]);
     // NPY contract: v1.0, <u4, C order, (height, width).
     let npy = &outputs[0].1;
     assert_eq!(&npy[..8], b"\x93NUMPY\x01\x00");

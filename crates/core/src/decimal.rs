@@ -547,3 +547,48 @@ mod tests {
         assert_eq!(normalize_sci("3.0"), "3.0e0");
     }
 }
+
+/// Property tests and fuzzing of the number parser (run long with
+/// `PROPTEST_CASES=2000000 cargo test --release -p jungck-core fuzz_`; see docs/testing.md).
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn fuzz_any_text_parses_or_errors(s in "\\PC{0,80}") {
+            let _ = s.parse::<Decimal>();
+            let _ = s.parse::<ComplexDecimal>();
+        }
+
+        #[test]
+        fn fuzz_number_like_text(s in "[ +-]{0,2}[0-9]{0,25}(\\.[0-9]{0,25})?([eE][+-]?[0-9]{0,12})?[ij]?") {
+            let _ = s.parse::<Decimal>();
+            let _ = s.parse::<ComplexDecimal>();
+        }
+
+        #[test]
+        fn decimals_round_trip_through_their_display(
+            m in "[+-]?[0-9]{1,30}(\\.[0-9]{1,30})?",
+            e in -400i32..400,
+        ) {
+            let s = format!("{m}e{e}");
+            let d: Decimal = s.parse().unwrap();
+            let back: Decimal = d.to_string().parse().unwrap();
+            prop_assert_eq!(d.cmp(&back), std::cmp::Ordering::Equal);
+            // f64 rounding of the exact decimal agrees with Rust's own parser.
+            let ours = <f64 as crate::real::Real>::from_decimal(&d, &());
+            let std: f64 = s.parse().unwrap();
+            prop_assert_eq!(ours, std);
+        }
+
+        #[test]
+        fn complex_literals_round_trip(a in -1e6f64..1e6, b in -1e6f64..1e6) {
+            let z: ComplexDecimal = format!("{a}{b:+}i").parse().unwrap();
+            let back: ComplexDecimal = z.to_string().parse().unwrap();
+            prop_assert_eq!(z.re.cmp(&back.re), std::cmp::Ordering::Equal);
+            prop_assert_eq!(z.im.cmp(&back.im), std::cmp::Ordering::Equal);
+        }
+    }
+}

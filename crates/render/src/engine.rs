@@ -149,7 +149,6 @@ pub struct RenderControl<'a> {
     pub after_batch: Option<&'a (dyn Fn(&Partial) + Sync)>,
 }
 
-
 /// Renders the rows of `partial` that are not done yet, in batches of rows spread over the
 /// cores; stops early (returning `Ok(false)`) when the cancel flag is raised.
 pub fn render_into(

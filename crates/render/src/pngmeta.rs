@@ -72,3 +72,44 @@ mod tests {
         assert!(read_png_text(b"not a png").is_err());
     }
 }
+
+/// Fuzzing of the readers of files jungck did not necessarily write: PNG text chunks, NPY and
+/// checkpoints (run long with `PROPTEST_CASES=… cargo test --release -p jungck-render fuzz_`).
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn valid_png() -> Vec<u8> {
+        let img = RgbImage::from_pixel(4, 3, image::Rgb([9, 8, 7]));
+        encode_png_with_text(&img, &[(PARAMS_KEY, "center = \"0\"\n")]).unwrap()
+    }
+
+    proptest! {
+        #[test]
+        fn fuzz_png_reader_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+            let _ = read_png_text(&bytes);
+        }
+
+        #[test]
+        fn fuzz_mutated_png(pos in 0usize..400, val in any::<u8>(), cut in 0usize..400) {
+            let mut b = valid_png();
+            let n = b.len();
+            b[pos % n] = val;
+            b.truncate(cut.max(8).min(n));
+            let _ = read_png_text(&b);
+        }
+
+        #[test]
+        fn fuzz_checkpoint_and_npy_readers(bytes in proptest::collection::vec(any::<u8>(), 0..300)) {
+            let _ = crate::checkpoint::load(&bytes);
+            let _ = crate::npy::read_npy_u32(&bytes);
+            let mut cp = b"JUNGCK-CHECKPOINT 1\n".to_vec();
+            cp.extend_from_slice(&bytes);
+            let _ = crate::checkpoint::load(&cp);
+            let mut npy = b"\x93NUMPY\x01\x00".to_vec();
+            npy.extend_from_slice(&bytes);
+            let _ = crate::npy::read_npy_u32(&npy);
+        }
+    }
+}
