@@ -48,7 +48,14 @@ fn figures(args: &PaperArgs) -> Result<Vec<FigureResult>> {
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let limit = jungck_render::view::default_memory_limit();
     let mut out = Vec::new();
+    // A progress bar on standard error (drawn only on a terminal): the figures take seconds.
+    let bar = indicatif::ProgressBar::new(FIGURES.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} figures, ETA {eta}")
+            .expect("valid template"),
+    );
     for fig in &FIGURES {
+        bar.inc(1);
         let params = jungck_core::SchemeParams::jungck_ishikawa(fig.n, fig.alpha, fig.beta)?;
         let plane = match fig.plane {
             FigurePlane::Julia => Plane::Julia {
@@ -91,6 +98,7 @@ fn figures(args: &PaperArgs) -> Result<Vec<FigureResult>> {
             symmetries,
         });
     }
+    bar.finish_and_clear();
     Ok(out)
 }
 
