@@ -109,6 +109,21 @@ impl PolyFn for FixedPointEquation {
     }
 }
 
+/// `F_c^q(x0) − x0` and its derivative along whichever of `c`, `x0` was seeded as the variable.
+fn return_gap<R: Real>(
+    params: &SchemeParams,
+    c: &Cx<Dual<R>>,
+    x0: &Cx<Dual<R>>,
+    q: u64,
+) -> (Cx<R>, Cx<R>) {
+    let mut m = Machine::new(params, c, &x0.re.ctx());
+    m.set_x(x0);
+    m.steps(params.kind, q);
+    let mut g = m.x().clone();
+    g.sub_assign(x0);
+    (value(&g), derivative(&g))
+}
+
 /// `G(x) = F^q(x) − x` for the scheme step `F` at a fixed `c`: its roots are the points of
 /// period dividing `q`.
 #[derive(Clone, Debug)]
@@ -138,15 +153,8 @@ impl PolyFn for PeriodicPoints {
         self.root_count()
     }
     fn eval<R: Real>(&self, z: &Cx<R>) -> (Cx<R>, Cx<R>) {
-        let ctx = z.re.ctx();
-        let c = cx_dual::<R>(&self.c, &ctx);
-        let mut m = Machine::new(&self.params, &c, &ctx);
-        let x0 = seed(z, true);
-        m.set_x(&x0);
-        m.steps(self.params.kind, self.q);
-        let mut g = m.x().clone();
-        g.sub_assign(&x0);
-        (value(&g), derivative(&g))
+        let c = cx_dual::<R>(&self.c, &z.re.ctx());
+        return_gap(&self.params, &c, &seed(z, true), self.q)
     }
     fn real_coefficients(&self) -> bool {
         let (s, t) = jungck_s(&self.params);
@@ -190,14 +198,8 @@ impl PolyFn for PeriodicParameters {
         (step_degree(&self.params) as f64).powf(self.q as f64)
     }
     fn eval<R: Real>(&self, c: &Cx<R>) -> (Cx<R>, Cx<R>) {
-        let ctx = c.re.ctx();
-        let mut m = Machine::new(&self.params, &seed(c, true), &ctx);
-        let x0 = cx_dual::<R>(&self.z0, &ctx);
-        m.set_x(&x0);
-        m.steps(self.params.kind, self.q);
-        let mut g = m.x().clone();
-        g.sub_assign(&x0);
-        (value(&g), derivative(&g))
+        let x0 = cx_dual::<R>(&self.z0, &c.re.ctx());
+        return_gap(&self.params, &seed(c, true), &x0, self.q)
     }
     fn real_coefficients(&self) -> bool {
         let (s, t) = jungck_s(&self.params);

@@ -376,6 +376,17 @@ mod tests {
     fn cd(s: &str) -> ComplexDecimal {
         s.parse().unwrap()
     }
+    fn picard() -> SchemeParams {
+        let one = Decimal::one();
+        SchemeParams::new(
+            jungck_core::SchemeKind::Picard,
+            2,
+            one.clone(),
+            one.clone(),
+            one,
+        )
+        .unwrap()
+    }
 
     #[test]
     fn repelling_for_t_attracting_for_ishikawa() {
@@ -391,14 +402,7 @@ mod tests {
         assert!(lam < -1.0);
         assert_eq!(q.multiplier.class, Class::Attracting);
         assert!((q.multiplier.abs - 0.6875).abs() < 1e-20);
-        let picard = SchemeParams::new(
-            jungck_core::SchemeKind::Picard,
-            2,
-            Decimal::one(),
-            Decimal::one(),
-            Decimal::one(),
-        )
-        .unwrap();
+        let picard = picard();
         let fp = fixed_points(&picard, &cd("-1.3125"), 30).unwrap();
         assert!(fp.iter().all(|f| f.multiplier.class == Class::Repelling));
     }
@@ -406,14 +410,7 @@ mod tests {
     #[test]
     fn indifferent_fixed_point_is_recognised() {
         // Picard, c = −3/4: p = −1/2, λ = −1.
-        let picard = SchemeParams::new(
-            jungck_core::SchemeKind::Picard,
-            2,
-            Decimal::one(),
-            Decimal::one(),
-            Decimal::one(),
-        )
-        .unwrap();
+        let picard = picard();
         let fp = fixed_points(&picard, &cd("-0.75"), 50).unwrap();
         assert!(fp.iter().any(|f| f.multiplier.class == Class::Indifferent));
     }
@@ -445,14 +442,7 @@ mod tests {
     #[test]
     fn two_cycles_of_picard_quadratic() {
         // z² − 1: the 2-cycle {0, −1}, superattracting (μ = 0).
-        let picard = SchemeParams::new(
-            jungck_core::SchemeKind::Picard,
-            2,
-            Decimal::one(),
-            Decimal::one(),
-            Decimal::one(),
-        )
-        .unwrap();
+        let picard = picard();
         let cs = cycles(&picard, &cd("-1"), 2, 40).unwrap();
         assert_eq!(cs.len(), 1);
         assert!(cs[0].multiplier.abs < 1e-30);
@@ -464,14 +454,7 @@ mod tests {
     #[test]
     fn nucleus_of_the_period_two_bulb() {
         // Picard z² + c, z0 = 0, period 2: c = −1 exactly.
-        let picard = SchemeParams::new(
-            jungck_core::SchemeKind::Picard,
-            2,
-            Decimal::one(),
-            Decimal::one(),
-            Decimal::one(),
-        )
-        .unwrap();
+        let picard = picard();
         let nu = nucleus(&picard, &cd("0"), 2, &cd("-0.9+0.1i"), 50).unwrap();
         assert_eq!(
             nu.c.strings(50).unwrap().0,
