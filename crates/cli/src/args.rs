@@ -8,7 +8,8 @@ use jungck_core::params::{
     ParamError, SchemeKind, SchemeParams, check_degree, check_weight, jungck_s_is_identity,
 };
 use jungck_core::real::{bits_for_digits, digits_for_bits};
-use jungck_mpfr::{MAX_PRECISION, check_precision};
+use jungck_mpfr::{MAX_PRECISION, MIN_PRECISION, check_precision};
+use std::path::Path;
 
 /// A request that cannot be carried out as given (exit code 2, like clap's own errors).
 #[derive(Debug, thiserror::Error)]
@@ -63,13 +64,27 @@ pub fn parse_scheme(s: &str) -> Result<SchemeKind, String> {
     s.parse().map_err(|e: ParamError| e.allowed)
 }
 
-pub fn parse_iterations(s: &str) -> Result<usize, String> {
-    let msg = || format!("must be a whole number from 0 to {MAX_ITERATIONS}");
+/// A whole number in `lo..=hi`; the error says "must be a whole number{unit} from lo to hi"
+/// (`unit` such as " of pixels", or empty).
+pub fn parse_whole(s: &str, lo: u64, hi: u64, unit: &str) -> Result<u64, String> {
+    let msg = || format!("must be a whole number{unit} from {lo} to {hi}");
     let v: u64 = s.trim().parse().map_err(|_| msg())?;
-    if v > MAX_ITERATIONS {
+    if !(lo..=hi).contains(&v) {
         return Err(msg());
     }
-    Ok(v as usize)
+    Ok(v)
+}
+
+/// Refuses, before any work, an output path that cannot be written.
+pub fn check_outputs<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<(), UsageError> {
+    for p in paths {
+        jungck_render::check_writable(p).map_err(|e| UsageError(e.to_string()))?;
+    }
+    Ok(())
+}
+
+pub fn parse_iterations(s: &str) -> Result<usize, String> {
+    parse_whole(s, 0, MAX_ITERATIONS, "").map(|v| v as usize)
 }
 
 pub fn parse_positive(s: &str) -> Result<Decimal, String> {
@@ -81,18 +96,17 @@ pub fn parse_positive(s: &str) -> Result<Decimal, String> {
 }
 
 pub fn parse_precision(s: &str) -> Result<u32, String> {
-    let msg = format!("must be a whole number of bits from 2 to {MAX_PRECISION}");
-    let v: u64 = s.trim().parse().map_err(|_| msg.clone())?;
-    check_precision(v).map_err(|_| msg)
+    let v = parse_whole(
+        s,
+        u64::from(MIN_PRECISION),
+        u64::from(MAX_PRECISION),
+        " of bits",
+    )?;
+    Ok(check_precision(v).expect("in range"))
 }
 
 pub fn parse_digits(s: &str) -> Result<u32, String> {
-    let msg = format!("must be a whole number of decimal digits from 1 to {MAX_DIGITS}");
-    let v: u64 = s.trim().parse().map_err(|_| msg.clone())?;
-    if !(1..=u64::from(MAX_DIGITS)).contains(&v) {
-        return Err(msg);
-    }
-    Ok(v as u32)
+    parse_whole(s, 1, u64::from(MAX_DIGITS), " of decimal digits").map(|v| v as u32)
 }
 
 /// The scheme and its parameters.

@@ -99,9 +99,7 @@ pub fn run(args: &OrbitArgs) -> Result<()> {
         ))
         .into());
     }
-    for path in args.out.iter().chain(args.plot.iter()) {
-        jungck_render::check_writable(path).map_err(|e| UsageError(e.to_string()))?;
-    }
+    crate::args::check_outputs(args.out.iter().chain(args.plot.iter()).map(|p| p.as_path()))?;
     let report = with_real(
         nt,
         Compute {

@@ -3,7 +3,9 @@
 //! All the mathematics is in `jungck_mpfr::points`; this module validates, calls it and prints
 //! tables or JSON in which every digit is one the root finder certified.
 
-use crate::args::{SchemeArgs, UsageError, parse_complex, parse_digits, parse_positive};
+use crate::args::{
+    SchemeArgs, UsageError, check_outputs, parse_complex, parse_digits, parse_positive, parse_whole,
+};
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use jungck_core::decimal::{ComplexDecimal, Decimal};
@@ -22,26 +24,11 @@ use std::path::PathBuf;
 pub const MAX_PERIOD: u64 = 10_000;
 
 fn parse_period(s: &str) -> Result<u64, String> {
-    let msg = || format!("must be a whole number from 1 to {MAX_PERIOD}");
-    let q: u64 = s.trim().parse().map_err(|_| msg())?;
-    if !(1..=MAX_PERIOD).contains(&q) {
-        return Err(msg());
-    }
-    Ok(q)
+    parse_whole(s, 1, MAX_PERIOD, "")
 }
 
 fn parse_max_iter(s: &str) -> Result<u64, String> {
-    let msg = || {
-        format!(
-            "must be a whole number from 1 to {}",
-            crate::args::MAX_ITERATIONS
-        )
-    };
-    let v: u64 = s.trim().parse().map_err(|_| msg())?;
-    if !(1..=crate::args::MAX_ITERATIONS).contains(&v) {
-        return Err(msg());
-    }
-    Ok(v)
+    parse_whole(s, 1, crate::args::MAX_ITERATIONS, "")
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -201,10 +188,7 @@ fn json_text(v: &Value) -> String {
 }
 
 fn check_out(common: &Common) -> Result<(), UsageError> {
-    if let Some(p) = &common.out {
-        jungck_render::check_writable(p).map_err(|e| UsageError(e.to_string()))?;
-    }
-    Ok(())
+    check_outputs(common.out.as_deref())
 }
 
 pub fn fixed_points(args: &FixedPointsArgs) -> Result<()> {

@@ -1,7 +1,9 @@
 //! `jungck mandelbrot`, `jungck julia` and `jungck rerender`: escape-time images, their raw
 //! counts as NPY, and parameters embedded in the PNG so an image can be made again exactly.
 
-use crate::args::{SchemeArgs, UsageError, parse_complex, parse_positive};
+use crate::args::{
+    SchemeArgs, UsageError, check_outputs, parse_complex, parse_positive, parse_whole,
+};
 use anyhow::{Context, Result};
 use clap::Args;
 use jungck_core::decimal::{ComplexDecimal, Decimal};
@@ -21,21 +23,11 @@ use std::path::{Path, PathBuf};
 const PARAMS_VERSION: u32 = 1;
 
 fn parse_side(s: &str) -> Result<u32, String> {
-    let msg = || format!("must be a whole number of pixels from 1 to {MAX_SIDE}");
-    let v: u64 = s.trim().parse().map_err(|_| msg())?;
-    if !(1..=u64::from(MAX_SIDE)).contains(&v) {
-        return Err(msg());
-    }
-    Ok(v as u32)
+    parse_whole(s, 1, u64::from(MAX_SIDE), " of pixels").map(|v| v as u32)
 }
 
 fn parse_max_iter(s: &str) -> Result<u32, String> {
-    let msg = || format!("must be a whole number from 1 to {}", u32::MAX - 1);
-    let v: u64 = s.trim().parse().map_err(|_| msg())?;
-    if !(1..u64::from(u32::MAX)).contains(&v) {
-        return Err(msg());
-    }
-    Ok(v as u32)
+    parse_whole(s, 1, u64::from(u32::MAX - 1), "").map(|v| v as u32)
 }
 
 fn parse_palette(s: &str) -> Result<Palette, String> {
@@ -364,9 +356,7 @@ const CHECKPOINT_EVERY: std::time::Duration = std::time::Duration::from_secs(20)
 /// the finished rows is kept beside the output while it runs and on Ctrl-C, and removed when
 /// the outputs are in place. Nothing is written over an output until the render is complete.
 fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArgs) -> Result<()> {
-    for p in std::iter::once(out).chain(counts_path) {
-        jungck_render::check_writable(p).map_err(|e| UsageError(e.to_string()))?;
-    }
+    check_outputs(std::iter::once(out).chain(counts_path))?;
     let limit = run.max_memory.unwrap_or_else(default_memory_limit);
     let text = job.to_text();
     let cp = checkpoint::checkpoint_path(out);
