@@ -109,17 +109,27 @@ impl PolyFn for FixedPointEquation {
     }
 }
 
-/// `F_c^q(x0) − x0` and its derivative along whichever of `c`, `x0` was seeded as the variable.
+/// `F_c^q(x0)` over dual numbers (the derivative along whichever of `c`, `x0` was seeded).
+fn iterate<R: Real>(
+    params: &SchemeParams,
+    c: &Cx<Dual<R>>,
+    x0: &Cx<Dual<R>>,
+    q: u64,
+) -> Cx<Dual<R>> {
+    let mut m = Machine::new(params, c, &x0.re.ctx());
+    m.set_x(x0);
+    m.steps(params.kind, q);
+    m.x().clone()
+}
+
+/// `F_c^q(x0) − x0` and its derivative along the seeded variable.
 fn return_gap<R: Real>(
     params: &SchemeParams,
     c: &Cx<Dual<R>>,
     x0: &Cx<Dual<R>>,
     q: u64,
 ) -> (Cx<R>, Cx<R>) {
-    let mut m = Machine::new(params, c, &x0.re.ctx());
-    m.set_x(x0);
-    m.steps(params.kind, q);
-    let mut g = m.x().clone();
+    let mut g = iterate(params, c, x0, q);
     g.sub_assign(x0);
     (value(&g), derivative(&g))
 }
@@ -213,14 +223,7 @@ impl PolyFn for PeriodicParameters {
 /// The multiplier `(F^q)'(x)` of the scheme at `x` (for a point of period `q`, the multiplier of
 /// its cycle), by carrying the derivative through `q` steps.
 pub fn multiplier<R: Real>(params: &SchemeParams, c: &Cx<R>, x: &Cx<R>, q: u64) -> Cx<R> {
-    let ctx = x.re.ctx();
-    let c = Cx::new(Dual::new(c.re.clone(), R::zero(&ctx)), {
-        Dual::new(c.im.clone(), R::zero(&ctx))
-    });
-    let mut m = Machine::new(params, &c, &ctx);
-    m.set_x(&seed(x, true));
-    m.steps(params.kind, q);
-    derivative(m.x())
+    derivative(&iterate(params, &seed(c, false), &seed(x, true), q))
 }
 
 /// Why Aberth's method stopped without an answer.

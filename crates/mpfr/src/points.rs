@@ -197,6 +197,19 @@ pub enum SearchError {
     LowerPeriod { found: u64, wanted: u64 },
 }
 
+/// `Ok` if `z` has exact period `q` at `c`, else the period Newton landed on.
+fn require_period(
+    params: &SchemeParams,
+    c: &Cx<Mpfr>,
+    z: &Cx<Mpfr>,
+    q: u64,
+) -> Result<(), SearchError> {
+    match exact_period(params, c, z, q) {
+        found if found == q => Ok(()),
+        found => Err(SearchError::LowerPeriod { found, wanted: q }),
+    }
+}
+
 /// The cycle of exact period `q` through the periodic point Newton reaches from `guess`.
 pub fn cycle_near(
     params: &SchemeParams,
@@ -210,10 +223,7 @@ pub fn cycle_near(
     let first = root_near(&g, &Cx::from_decimal(guess, &64), digits)?;
     let bits = bits.max(first.z.re.0.prec());
     let cm = c_at(c, bits);
-    let found = exact_period(params, &cm, &first.z, q);
-    if found != q {
-        return Err(SearchError::LowerPeriod { found, wanted: q });
-    }
+    require_period(params, &cm, &first.z, q)?;
     let mut m = Machine::new(params, &cm, &bits);
     m.set_x(&first.z);
     let mut points = vec![first.clone()];
@@ -248,10 +258,7 @@ pub fn nucleus(
     let c = root_near(&g, &Cx::from_decimal(guess, &64), digits)?;
     let bits = c.z.re.0.prec();
     let z = Cx::from_decimal(z0, &bits);
-    let found = exact_period(params, &c.z, &z, q);
-    if found != q {
-        return Err(SearchError::LowerPeriod { found, wanted: q });
-    }
+    require_period(params, &c.z, &z, q)?;
     let mu = multiplier(params, &c.z, &z, q);
     Ok(Nucleus {
         multiplier: classify(mu, bits),
