@@ -450,7 +450,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         let secs = start.elapsed().as_secs_f64();
         eprintln!(
             "kernel {}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s)",
-            kernel_name(),
+            jungck_render::engine::KernelChoice::select(jungck_render::Isa::Auto).name(),
             rayon::current_num_threads(),
             counts.width,
             counts.height,
@@ -459,19 +459,6 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         );
     }
     Ok(())
-}
-
-fn kernel_name() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return "f64 AVX-512 (8 lanes x 4 machines)";
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return "f64 AVX2 (4 lanes x 4 machines)";
-        }
-    }
-    "f64 portable (4 lanes x 2 machines)"
 }
 
 fn save_params(job: &Job, path: Option<&Path>) -> Result<()> {

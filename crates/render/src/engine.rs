@@ -251,19 +251,51 @@ fn row_dispatch<S: Scheme>(
     smooth: &mut [f32],
     isa: Isa,
 ) -> u64 {
+    match KernelChoice::select(isa) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `select` returns it only when the CPU supports AVX-512F.
+        KernelChoice::Avx512 => unsafe { row_avx512::<S>(k, row, counts, smooth) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `select` returns it only when the CPU supports AVX2.
+        KernelChoice::Avx2 => unsafe { row_avx2::<S>(k, row, counts, smooth) },
+        KernelChoice::Portable => row_kernel::<S, Lanes<4>, 2>(k, row, counts, smooth),
+    }
+}
+
+/// The kernel an [`Isa`] request runs on this CPU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KernelChoice {
     #[cfg(target_arch = "x86_64")]
-    if isa != Isa::Portable {
-        if isa == Isa::Auto && std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked just above).
-            return unsafe { row_avx512::<S>(k, row, counts, smooth) };
+    Avx512,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    Portable,
+}
+
+impl KernelChoice {
+    pub fn select(isa: Isa) -> KernelChoice {
+        #[cfg(target_arch = "x86_64")]
+        if isa != Isa::Portable {
+            if isa == Isa::Auto && std::arch::is_x86_feature_detected!("avx512f") {
+                return KernelChoice::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return KernelChoice::Avx2;
+            }
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { row_avx2::<S>(k, row, counts, smooth) };
+        let _ = isa;
+        KernelChoice::Portable
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            KernelChoice::Avx512 => "f64 AVX-512 (8 lanes x 4 machines)",
+            #[cfg(target_arch = "x86_64")]
+            KernelChoice::Avx2 => "f64 AVX2 (4 lanes x 4 machines)",
+            KernelChoice::Portable => "f64 portable (4 lanes x 2 machines)",
         }
     }
-    let _ = isa;
-    row_kernel::<S, Lanes<4>, 2>(k, row, counts, smooth)
 }
 
 #[cfg(target_arch = "x86_64")]

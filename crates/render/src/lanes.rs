@@ -1,7 +1,8 @@
-//! `N` pixels' worth of `f64` as one [`Real`]: the scheme machine of `jungck-core` run over
-//! `Lanes<N>` steps `N` pixels at once, and the lane loops below compile to SIMD instructions
-//! (AVX-512 or AVX2, chosen at run time by the engine) when inlined into a kernel built for
-//! that instruction set. No formula is rewritten for SIMD.
+//! Several pixels' worth of `f64` as one [`Real`]: the scheme machine of `jungck-core` run over
+//! such a type steps all its pixels at once, so no formula is rewritten for SIMD. `Lanes<N>`
+//! (plain arrays) is the portable kernel's type; [`x86::F64x8`] and [`x86::F64x4`] wrap the
+//! AVX-512 and AVX2 vector types for the kernels the engine picks at run time (arrays of `f64`
+//! were split and spilled by the compiler; vector types stay in registers).
 //!
 //! The arithmetic is exactly `f64`'s, lane by lane and in the same order (no fused
 //! multiply-add), so every lane's result is bit-identical to the scalar `f64` machine — a test
@@ -35,17 +36,10 @@ impl<const N: usize> PartialOrd for Lanes<N> {
     }
 }
 
-/// `for i in 0..N { e }`, written as blocks of 8 lanes (one AVX-512 register) so that each
-/// block becomes whole-register operations.
+/// `for i in 0..N { e }`.
 macro_rules! lanewise {
     ($self:ident, $i:ident, $e:expr) => {
-        for blk in 0..N / 8 {
-            for j in 0..8 {
-                let $i = blk * 8 + j;
-                $e;
-            }
-        }
-        for $i in N / 8 * 8..N {
+        for $i in 0..N {
             $e;
         }
     };
