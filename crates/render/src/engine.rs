@@ -208,16 +208,17 @@ pub fn render_into(
             return Ok(false);
         }
         let Partial { counts, done } = partial;
+        // Only the span of rows this batch covers is walked (`chunk` is sorted).
+        let (first, last) = (chunk[0], chunk[chunk.len() - 1]);
+        let span = first * w..(last + 1) * w;
         let mut rows = Vec::with_capacity(chunk.len());
         let mut wanted = chunk.iter().copied().peekable();
-        for (row, (c, s)) in counts
-            .counts
-            .chunks_mut(w)
-            .zip(counts.smooth.chunks_mut(w))
-            .enumerate()
-        {
-            if wanted.peek() == Some(&row) {
-                wanted.next();
+        for (row, (c, s)) in (first..).zip(
+            counts.counts[span.clone()]
+                .chunks_mut(w)
+                .zip(counts.smooth[span].chunks_mut(w)),
+        ) {
+            if wanted.next_if_eq(&row).is_some() {
                 rows.push((row, c, s));
             }
         }
