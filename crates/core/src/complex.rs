@@ -5,7 +5,7 @@ use crate::decimal::ComplexDecimal;
 use crate::real::Real;
 
 /// `re + im·i` over a [`Real`] type.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cx<R> {
     pub re: R,
     pub im: R,

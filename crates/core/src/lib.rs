@@ -6,6 +6,9 @@
 //! - [`escape`]: proven escape radii.
 //! - [`dual`]: forward-mode derivatives as a `Real`, so every formula also gives `F'`.
 //! - [`poly`]: fixed-point, cycle and nucleus equations by evaluation; Aberth's method.
+//! - [`xfloat::Fx`]: an `f64` mantissa with a wide exponent, for zooms past `1e-308`.
+//! - [`perturb`]: the same scheme programs run on deltas (perturbation) and on linear
+//!   coefficients (bilinear approximation tables).
 //! - [`orbit`]: orbits with escape and convergence detection.
 //! - [`decimal`]: exact decimal and complex literals, the paper's notation.
 //! - [`paper`]: the seed paper's orbit tables as printed.
@@ -18,12 +21,15 @@ pub mod dual;
 pub mod escape;
 pub mod orbit;
 pub mod paper;
+pub mod perturb;
 pub mod params;
 pub mod poly;
 pub mod real;
 pub mod scheme;
+pub mod xfloat;
 
 pub use complex::Cx;
 pub use decimal::{ComplexDecimal, Decimal, NumberError};
 pub use params::{ParamError, SchemeKind, SchemeParams};
 pub use real::Real;
+pub use xfloat::Fx;

@@ -226,6 +226,61 @@ pub fn multiplier<R: Real>(params: &SchemeParams, c: &Cx<R>, x: &Cx<R>, q: u64) 
     derivative(&iterate(params, &seed(c, false), &seed(x, true), q))
 }
 
+/// `F'(x)` for one scheme step at a fixed `c`: its roots are the critical points of `F`, where
+/// a pixel's orbit loses the information that tells it from its neighbours (`D − 1` of them;
+/// only `0` for Picard). Evaluated with second-order dual numbers.
+#[derive(Clone, Debug)]
+pub struct CriticalPoints {
+    params: SchemeParams,
+    c: ComplexDecimal,
+}
+
+impl CriticalPoints {
+    pub fn new(params: &SchemeParams, c: &ComplexDecimal) -> Self {
+        CriticalPoints {
+            params: params.clone(),
+            c: c.clone(),
+        }
+    }
+
+    /// How many there are, with multiplicity: `deg F − 1`.
+    pub fn count(&self) -> usize {
+        step_degree(&self.params) as usize - 1
+    }
+}
+
+impl PolyFn for CriticalPoints {
+    fn degree(&self) -> f64 {
+        step_degree(&self.params) as f64 - 1.0
+    }
+    fn eval<R: Real>(&self, z: &Cx<R>) -> (Cx<R>, Cx<R>) {
+        let ctx = z.re.ctx();
+        // x + ε₁ + ε₂ along the real axis: the ε₁ part of F is F', the ε₁ε₂ part is F''.
+        let inner = seed(z, true);
+        let mut one = Cx::<Dual<R>>::zero(&ctx);
+        one.re = Dual::new(R::one(&ctx), R::zero(&ctx));
+        let x = Cx::new(
+            Dual::new(inner.re.clone(), one.re.clone()),
+            Dual::new(inner.im.clone(), one.im.clone()),
+        );
+        let c = Cx::<Dual<Dual<R>>>::from_decimal(&self.c, &ctx);
+        let mut m = Machine::new(&self.params, &c, &ctx);
+        m.set_x(&x);
+        m.steps(self.params.kind, 1);
+        let f = m.x();
+        let d1 = Cx::new(f.re.v.d.clone(), f.im.v.d.clone());
+        let d2 = Cx::new(f.re.d.d.clone(), f.im.d.d.clone());
+        (d1, d2)
+    }
+    fn real_coefficients(&self) -> bool {
+        is_real(&self.c)
+    }
+    fn root_radius(&self) -> f64 {
+        let f = |d| f64::from_decimal(d, &());
+        escape_radius(&self.params, (f(&self.c.re), f(&self.c.im)))
+    }
+}
+
 /// Why Aberth's method stopped without an answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AberthError {
@@ -308,6 +363,31 @@ mod tests {
 
     fn ishikawa(n: u32, a: &str, b: &str) -> SchemeParams {
         SchemeParams::jungck_ishikawa(n, a, b).unwrap()
+    }
+
+    #[test]
+    fn critical_points_of_mann_and_ishikawa() {
+        // Mann: F' = 1 − α + α n x^{n−1} vanishes at x^{n−1} = −(1−α)/(αn).
+        let d = |s: &str| s.parse::<Decimal>().unwrap();
+        let mann = SchemeParams::new(SchemeKind::Mann, 3, d("0.5"), d("1"), d("1")).unwrap();
+        let c: ComplexDecimal = "0.1+0.2i".parse().unwrap();
+        let cp = CriticalPoints::new(&mann, &c);
+        assert_eq!(cp.count(), 2);
+        let roots = aberth::<f64, _>(&cp, cp.count(), &(), 1e-14, 500).unwrap();
+        for z in &roots {
+            let mut p = Cx::zero(&());
+            p.assign_powi(z, 2, &mut Scratch::new(&()));
+            assert!((p.re + 1.0 / 3.0).abs() < 1e-12 && p.im.abs() < 1e-12, "{z:?}");
+        }
+        // Ishikawa n=2: three critical points, each a zero of the dual-number derivative.
+        let p = ishikawa(2, "0.6", "0.3");
+        let cp = CriticalPoints::new(&p, &c);
+        let roots = aberth::<f64, _>(&cp, cp.count(), &(), 1e-14, 500).unwrap();
+        assert_eq!(roots.len(), 3);
+        for z in &roots {
+            let m = multiplier(&p, &Cx::new(0.1, 0.2), z, 1);
+            assert!(m.re.hypot(m.im) < 1e-12, "{z:?}: {m:?}");
+        }
     }
 
     #[test]

@@ -33,12 +33,33 @@ pub enum W {
     Gamma = 2,
 }
 
+/// The operations scheme programs are written in. [`Machine`] executes them on values; the
+/// perturbation and bilinear-approximation machines of [`crate::perturb`] execute the *same*
+/// programs on differences from a reference orbit and on linear coefficients, so every scheme
+/// is written once and all engines agree on what it is.
+///
+/// `T` only ever reads the iterate or a stage register (`X`, `Y`, `Z`), never scratch, so a
+/// reference orbit that records `X_k` and the stages of step `k` is all a delta machine needs.
+pub trait Ops {
+    /// The Jungck map `S` is not the identity.
+    fn has_jungck_s(&self) -> bool;
+    fn swap(&mut self, a: Reg, b: Reg);
+    /// `dst = T(src) = src^n + c`; `dst ≠ src`, `src` is `X`, `Y` or `Z`.
+    fn t(&mut self, dst: Reg, src: Reg);
+    /// `dst = w·a + (1−w)·b`; `dst` may be `b`, never `a`.
+    fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg);
+    /// `dst = S(src) = s·src + t`.
+    fn s_apply(&mut self, dst: Reg, src: Reg);
+    /// `r = S⁻¹(r) = (r − t)/s`.
+    fn s_solve(&mut self, r: Reg);
+}
+
 /// One fixed-point iteration scheme over `T`: a step `x_k → x_{k+1}` in register operations.
 pub trait Scheme {
     const KIND: SchemeKind;
     /// Intermediate stages the step leaves in `Y` (and `Z`): 0, 1 or 2.
     const STAGES: usize;
-    fn step<R: Real>(m: &mut Machine<R>);
+    fn step<M: Ops>(m: &mut M);
 }
 
 use Reg::*;
@@ -50,7 +71,7 @@ impl Scheme for Picard {
     const KIND: SchemeKind = SchemeKind::Picard;
     const STAGES: usize = 0;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.swap(X, A);
     }
@@ -62,7 +83,7 @@ impl Scheme for Mann {
     const KIND: SchemeKind = SchemeKind::Mann;
     const STAGES: usize = 0;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(X, Alpha, A, X);
     }
@@ -74,7 +95,7 @@ impl Scheme for Ishikawa {
     const KIND: SchemeKind = SchemeKind::Ishikawa;
     const STAGES: usize = 1;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Y, Beta, A, X);
         m.t(A, Y);
@@ -89,7 +110,7 @@ impl Scheme for JungckIshikawa {
     const KIND: SchemeKind = SchemeKind::JungckIshikawa;
     const STAGES: usize = 1;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         if !m.has_jungck_s() {
             return Ishikawa::step(m);
         }
@@ -109,7 +130,7 @@ impl Scheme for Noor {
     const KIND: SchemeKind = SchemeKind::Noor;
     const STAGES: usize = 2;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Z, Gamma, A, X);
         m.t(A, Z);
@@ -125,7 +146,7 @@ impl Scheme for SIteration {
     const KIND: SchemeKind = SchemeKind::S;
     const STAGES: usize = 1;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Y, Beta, A, X);
         m.t(B, Y);
@@ -139,7 +160,7 @@ impl Scheme for Sp {
     const KIND: SchemeKind = SchemeKind::Sp;
     const STAGES: usize = 2;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Z, Gamma, A, X);
         m.t(A, Z);
@@ -155,7 +176,7 @@ impl Scheme for Cr {
     const KIND: SchemeKind = SchemeKind::Cr;
     const STAGES: usize = 2;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Z, Gamma, A, X);
         m.t(B, Z);
@@ -171,7 +192,7 @@ impl Scheme for PicardMann {
     const KIND: SchemeKind = SchemeKind::PicardMann;
     const STAGES: usize = 1;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Y, Alpha, A, X);
         m.t(X, Y);
@@ -184,7 +205,7 @@ impl Scheme for PicardIshikawa {
     const KIND: SchemeKind = SchemeKind::PicardIshikawa;
     const STAGES: usize = 2;
     #[inline(always)]
-    fn step<R: Real>(m: &mut Machine<R>) {
+    fn step<M: Ops>(m: &mut M) {
         m.t(A, X);
         m.mix(Z, Beta, A, X);
         m.t(A, Z);
@@ -416,22 +437,23 @@ impl<R: Real> Machine<R> {
         self.tmp.assign_sub(&self.regs[X as usize], prev);
         self.tmp.norm_sqr_into(out);
     }
+}
 
-    // --- the operations schemes are written in ---
+impl<R: Real> Ops for Machine<R> {
 
     #[inline(always)]
-    pub fn has_jungck_s(&self) -> bool {
+    fn has_jungck_s(&self) -> bool {
         self.jungck.is_some()
     }
 
     #[inline(always)]
-    pub fn swap(&mut self, a: Reg, b: Reg) {
+    fn swap(&mut self, a: Reg, b: Reg) {
         self.regs.swap(a as usize, b as usize);
     }
 
     /// `dst = T(src) = src^n + c`; `dst ≠ src`.
     #[inline(always)]
-    pub fn t(&mut self, dst: Reg, src: Reg) {
+    fn t(&mut self, dst: Reg, src: Reg) {
         let [d, s] = self
             .regs
             .get_disjoint_mut([dst as usize, src as usize])
@@ -447,7 +469,7 @@ impl<R: Real> Machine<R> {
 
     /// `dst = w·a + (1−w)·b`; `dst` may be `b`, never `a`.
     #[inline(always)]
-    pub fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg) {
+    fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg) {
         let (wi, wc) = (&self.w[w as usize], &self.wc[w as usize]);
         if dst == b {
             let [d, a] = self
@@ -468,7 +490,7 @@ impl<R: Real> Machine<R> {
 
     /// `dst = S(src) = s·src + t`.
     #[inline(always)]
-    pub fn s_apply(&mut self, dst: Reg, src: Reg) {
+    fn s_apply(&mut self, dst: Reg, src: Reg) {
         let j = self.jungck.as_ref().expect("Jungck map");
         let [d, s] = self
             .regs
@@ -480,7 +502,7 @@ impl<R: Real> Machine<R> {
 
     /// `r = S⁻¹(r) = (r − t)/s`.
     #[inline(always)]
-    pub fn s_solve(&mut self, r: Reg) {
+    fn s_solve(&mut self, r: Reg) {
         let j = self.jungck.as_ref().expect("Jungck map");
         let r = &mut self.regs[r as usize];
         r.sub_assign(&j.t);

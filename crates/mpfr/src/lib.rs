@@ -7,6 +7,7 @@
 //! already avoids both.
 
 pub mod points;
+pub mod reference;
 pub mod roots;
 
 use jungck_core::decimal::{Decimal, normalize_sci};

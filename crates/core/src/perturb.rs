@@ -1,0 +1,539 @@
+//! Perturbation and bilinear approximation of a scheme step, written once for every scheme by
+//! executing the scheme's own register program ([`Ops`]) on other things than values.
+//!
+//! A pixel's orbit is `x_k = X_m + δ` with `X` a reference orbit computed in MPFR. The
+//! [`DeltaMachine`] runs the step program on the deltas of every register:
+//!
+//! - `T`: `T(X + δ) − T(X) = δ · Σ_{j=0}^{n−1} (X+δ)^j X^{n−1−j}` `+ Δc` — the exact difference
+//!   `Σ_{j≥1} C(n,j) X^{n−j} δ^j` in a form without cancellation (`2X + δ` times `δ` for n = 2);
+//! - `w·a + (1−w)·b` and `S` are affine, so their deltas are `w·δa + (1−w)·δb` and `s·δ`.
+//!
+//! The [`LinearMachine`] runs the same program on linear coefficients (`δ_reg ≈ a·δx + b·Δc`)
+//! to get one step's bilinear approximation `δx' ≈ A·δx + B·Δc` and the radius in `|δx|`
+//! within which it holds; [`Bla::then`] merges two. The derivation of the radius is in
+//! `docs/math.md` §8.
+
+use crate::complex::{Cx, Scratch};
+use crate::params::{SchemeKind, SchemeParams};
+use crate::real::Real;
+use crate::scheme::{Ops, Reg, Scheme, W, WithScheme, dispatch};
+use crate::xfloat::Fx;
+
+/// The reference values one step needs: `X_k` and the stages `Y_k`, `Z_k` of step `k`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RefStep<R> {
+    pub x: Cx<R>,
+    pub stages: [Cx<R>; 2],
+}
+
+/// The weights of a scheme in `R`, and the Jungck map's `s` and `1/s` when it is not the
+/// identity (its `t` cancels in every difference).
+#[derive(Clone, Debug)]
+struct Weights<R: Real> {
+    w: [R; 3],
+    wc: [R; 3],
+    s: Option<(Cx<R>, Cx<R>)>,
+}
+
+impl<R: Real> Weights<R> {
+    fn new(p: &SchemeParams, ctx: &R::Ctx) -> Self {
+        let one = R::one(ctx);
+        let w = [&p.alpha, &p.beta, &p.gamma].map(|d| R::from_decimal(d, ctx));
+        let wc = w.clone().map(|x| {
+            let mut r = one.clone();
+            r.sub_assign(&x);
+            r
+        });
+        let s = (p.kind == SchemeKind::JungckIshikawa && !p.s_is_identity()).then(|| {
+            let s = Cx::from_decimal(&p.s, ctx);
+            let mut inv = s.clone();
+            inv.recip_assign(&mut Scratch::new(ctx));
+            (s, inv)
+        });
+        Weights { w, wc, s }
+    }
+}
+
+/// Index of a stage register in [`RefStep`] (`X` is separate).
+#[inline(always)]
+fn ref_of<'a, R>(r: &'a RefStep<R>, src: Reg) -> &'a Cx<R> {
+    match src {
+        Reg::X => &r.x,
+        Reg::Y => &r.stages[0],
+        Reg::Z => &r.stages[1],
+        _ => unreachable!("T reads only X, Y or Z"),
+    }
+}
+
+/// The deltas of every register against a reference step (see the module doc).
+#[derive(Clone, Debug)]
+pub struct DeltaMachine<R: Real> {
+    d: [Cx<R>; 5],
+    refs: RefStep<R>,
+    dc: Cx<R>,
+    n: u32,
+    weights: Weights<R>,
+    scratch: Scratch<R>,
+    u: Cx<R>,
+    acc: Cx<R>,
+    pu: Cx<R>,
+}
+
+impl<R: Real> DeltaMachine<R> {
+    /// `dc` is `Δc`, the pixel's offset in `c` (zero for Julia sets).
+    pub fn new(params: &SchemeParams, dc: &Cx<R>, ctx: &R::Ctx) -> Self {
+        let z = Cx::zero(ctx);
+        DeltaMachine {
+            d: std::array::from_fn(|_| z.clone()),
+            refs: RefStep {
+                x: z.clone(),
+                stages: [z.clone(), z.clone()],
+            },
+            dc: dc.clone(),
+            n: params.n,
+            weights: Weights::new(params, ctx),
+            scratch: Scratch::new(ctx),
+            u: z.clone(),
+            acc: z.clone(),
+            pu: z,
+        }
+    }
+
+    #[inline(always)]
+    pub fn delta(&self) -> &Cx<R> {
+        &self.d[Reg::X as usize]
+    }
+
+    #[inline(always)]
+    pub fn set_delta(&mut self, d: &Cx<R>) {
+        self.d[Reg::X as usize].set(d);
+    }
+
+    #[inline(always)]
+    pub fn dc(&self) -> &Cx<R> {
+        &self.dc
+    }
+
+    /// One step `δ ← F(X_k + δ) − X_{k+1}` against reference step `r`.
+    #[inline(always)]
+    pub fn step<S: Scheme>(&mut self, r: &RefStep<R>) {
+        self.refs.x.set(&r.x);
+        for i in 0..S::STAGES {
+            self.refs.stages[i].set(&r.stages[i]);
+        }
+        S::step(self);
+    }
+}
+
+impl<R: Real> Ops for DeltaMachine<R> {
+    #[inline(always)]
+    fn has_jungck_s(&self) -> bool {
+        self.weights.s.is_some()
+    }
+
+    #[inline(always)]
+    fn swap(&mut self, a: Reg, b: Reg) {
+        self.d.swap(a as usize, b as usize);
+    }
+
+    #[inline(always)]
+    fn t(&mut self, dst: Reg, src: Reg) {
+        let x = ref_of(&self.refs, src);
+        let [d, s] = self
+            .d
+            .get_disjoint_mut([dst as usize, src as usize])
+            .expect("T needs distinct registers");
+        let acc = &mut self.acc;
+        if self.n == 2 {
+            // (X+δ)² − X² = δ·(2X + δ)
+            acc.set(x);
+            acc.re.mul2_assign();
+            acc.im.mul2_assign();
+            acc.add_assign(s);
+        } else {
+            // Σ_{j<n} u^j X^{n−1−j} with u = X + δ, by S_j = S_{j−1}·X + u^j.
+            self.u.set(x);
+            self.u.add_assign(s);
+            acc.set(&self.u);
+            acc.add_assign(x);
+            self.pu.set(&self.u);
+            for _ in 2..self.n {
+                acc.mul_assign(x, &mut self.scratch);
+                self.pu.mul_assign(&self.u, &mut self.scratch);
+                acc.add_assign(&self.pu);
+            }
+        }
+        d.assign_mul(s, acc);
+        d.add_assign(&self.dc);
+    }
+
+    #[inline(always)]
+    fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg) {
+        mix_regs(&mut self.d, &self.weights, dst, w, a, b);
+    }
+
+    #[inline(always)]
+    fn s_apply(&mut self, dst: Reg, src: Reg) {
+        let (s, _) = self.weights.s.as_ref().expect("Jungck map");
+        let [d, x] = self
+            .d
+            .get_disjoint_mut([dst as usize, src as usize])
+            .expect("S needs distinct registers");
+        d.assign_mul(s, x);
+    }
+
+    #[inline(always)]
+    fn s_solve(&mut self, r: Reg) {
+        let (_, inv) = self.weights.s.as_ref().expect("Jungck map");
+        self.d[r as usize].mul_assign(inv, &mut self.scratch);
+    }
+}
+
+/// `dst = w·a + (1−w)·b` on a register file (the deltas and the coefficients of the linear
+/// machine are both linear in the registers, so they share it).
+#[inline(always)]
+fn mix_regs<R: Real>(regs: &mut [Cx<R>; 5], wt: &Weights<R>, dst: Reg, w: W, a: Reg, b: Reg) {
+    let (wi, wc) = (&wt.w[w as usize], &wt.wc[w as usize]);
+    if dst == b {
+        let [d, a] = regs
+            .get_disjoint_mut([dst as usize, a as usize])
+            .expect("mix: dst must differ from a");
+        d.scale_assign(wc);
+        d.add_scaled(wi, a);
+    } else {
+        let [d, a, b] = regs
+            .get_disjoint_mut([dst as usize, a as usize, b as usize])
+            .expect("mix needs distinct registers");
+        d.assign_scaled(wc, b);
+        d.add_scaled(wi, a);
+    }
+}
+
+/// A bilinear approximation of `len` steps from reference index `k`: for `|δx| < r`,
+/// `δx_{k+len} = A·δx_k + B·Δc` to relative accuracy about `ε`.
+#[derive(Clone, Copy, Debug)]
+pub struct Bla {
+    pub a: Cx<Fx>,
+    pub b: Cx<Fx>,
+    pub r: Fx,
+    pub len: u32,
+}
+
+impl Bla {
+    /// `self` followed by `next`: `A = A₂A₁`, `B = A₂B₁ + B₂`, and the radius within which both
+    /// hold, `min(r₁, (r₂ − |B₁|·|Δc|)/|A₁|)` (the second step's input is `A₁δ + B₁Δc`).
+    pub fn then(&self, next: &Bla, dc_max: Fx) -> Bla {
+        let mut s = Scratch::new(&());
+        let mut a = next.a;
+        a.mul_assign(&self.a, &mut s);
+        let mut b = next.b;
+        b.mul_assign(&self.b, &mut s);
+        b.add_assign(&next.b);
+        let mut r2 = next.r;
+        r2.sub_mul(&abs(&self.b), &dc_max);
+        let a1 = abs(&self.a);
+        let r2 = if r2 <= Fx::ZERO {
+            Fx::ZERO
+        } else if a1.is_zero() {
+            r2
+        } else {
+            let mut q = r2;
+            q.div_assign(&a1);
+            q
+        };
+        Bla {
+            a,
+            b,
+            r: if r2 < self.r { r2 } else { self.r },
+            len: self.len + next.len,
+        }
+    }
+
+    /// `δ ← A·δ + B·Δc`.
+    pub fn apply(&self, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
+        let mut s = Scratch::new(&());
+        let mut t = self.b;
+        t.mul_assign(dc, &mut s);
+        delta.mul_assign(&self.a, &mut s);
+        delta.add_assign(&t);
+    }
+}
+
+fn abs(z: &Cx<Fx>) -> Fx {
+    let mut r = Fx::ZERO;
+    z.abs_into(&mut r);
+    r
+}
+
+/// Linear coefficients of every register (`δ_reg ≈ a·δx + b·Δc`) through one step, and the
+/// tightest radius constraint met on the way.
+struct LinearMachine<'a> {
+    a: [Cx<Fx>; 5],
+    b: [Cx<Fx>; 5],
+    refs: &'a RefStep<Fx>,
+    n: u32,
+    weights: Weights<Fx>,
+    /// `2ε/(n−1)`: a `T` input may move by this fraction of its own size (see math.md §8).
+    rel: Fx,
+    dc_max: Fx,
+    mandelbrot: bool,
+    r: Option<Fx>,
+}
+
+impl Ops for LinearMachine<'_> {
+    fn has_jungck_s(&self) -> bool {
+        self.weights.s.is_some()
+    }
+    fn swap(&mut self, a: Reg, b: Reg) {
+        self.a.swap(a as usize, b as usize);
+        self.b.swap(a as usize, b as usize);
+    }
+    fn t(&mut self, dst: Reg, src: Reg) {
+        let x = ref_of(self.refs, src);
+        let mut s = Scratch::new(&());
+        // The input must stay within rel·|X_src|: |a|·|δx| + |b|·|Δc| ≤ rel·|X_src|.
+        let (sa, sb) = (&self.a[src as usize], &self.b[src as usize]);
+        let mut room = abs(x);
+        room.mul_assign(&self.rel);
+        room.sub_mul(&abs(sb), &self.dc_max);
+        let aa = abs(sa);
+        let r = if room <= Fx::ZERO {
+            Fx::ZERO
+        } else if aa.is_zero() {
+            Fx::from(f64::INFINITY)
+        } else {
+            let mut q = room;
+            q.div_assign(&aa);
+            q
+        };
+        if self.r.is_none_or(|old| r < old) {
+            self.r = Some(r);
+        }
+        // T'(X) = n X^{n−1}
+        let mut dt = Cx::zero(&());
+        if self.n == 2 {
+            dt.set(x);
+        } else {
+            dt.assign_powi(x, self.n - 1, &mut s);
+        }
+        let nf = Fx::from(f64::from(self.n));
+        dt.scale_assign(&nf);
+        let mut na = dt;
+        na.mul_assign(sa, &mut s);
+        let mut nb = dt;
+        nb.mul_assign(sb, &mut s);
+        if self.mandelbrot {
+            nb.re.add_assign(&Fx::from(1.0));
+        }
+        self.a[dst as usize] = na;
+        self.b[dst as usize] = nb;
+    }
+    fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg) {
+        mix_regs(&mut self.a, &self.weights, dst, w, a, b);
+        mix_regs(&mut self.b, &self.weights, dst, w, a, b);
+    }
+    fn s_apply(&mut self, dst: Reg, src: Reg) {
+        let (s, _) = self.weights.s.as_ref().expect("Jungck map");
+        let (a, b) = (self.a[src as usize], self.b[src as usize]);
+        self.a[dst as usize].assign_mul(s, &a);
+        self.b[dst as usize].assign_mul(s, &b);
+    }
+    fn s_solve(&mut self, r: Reg) {
+        let (_, inv) = self.weights.s.as_ref().expect("Jungck map");
+        let mut s = Scratch::new(&());
+        self.a[r as usize].mul_assign(inv, &mut s);
+        self.b[r as usize].mul_assign(inv, &mut s);
+    }
+}
+
+/// What a BLA table is built for.
+#[derive(Clone, Copy, Debug)]
+pub struct BlaSettings {
+    /// Relative size of the neglected terms per `T` (`2^-40` by default, see math.md §8).
+    pub epsilon: f64,
+    /// The largest `|Δc|` of the image (zero for Julia sets).
+    pub dc_max: Fx,
+    pub mandelbrot: bool,
+}
+
+/// The single-step approximation at every reference step, then merged pairwise into levels:
+/// `levels[j][i]` covers steps `i·2^j .. (i+1)·2^j`.
+#[derive(Clone, Debug)]
+pub struct BlaTable {
+    pub levels: Vec<Vec<Bla>>,
+}
+
+impl BlaTable {
+    /// Bytes a table for `steps` reference steps takes (about two entries per step).
+    pub fn bytes_for(steps: u64) -> u64 {
+        2 * steps * std::mem::size_of::<Bla>() as u64
+    }
+
+    /// Builds the table for the reference steps `refs` (all of them: the last one's `X` is the
+    /// end of the orbit and has no step).
+    pub fn build(params: &SchemeParams, refs: &[RefStep<Fx>], set: &BlaSettings) -> BlaTable {
+        struct Level0<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a BlaSettings);
+        impl WithScheme for Level0<'_> {
+            type Output = Vec<Bla>;
+            fn run<S: Scheme>(self) -> Vec<Bla> {
+                let (p, refs, set) = (self.0, self.1, self.2);
+                let weights = Weights::<Fx>::new(p, &());
+                let rel = Fx::from(2.0 * set.epsilon / f64::from(p.n - 1));
+                refs.iter()
+                    .map(|r| {
+                        let z = Cx::zero(&());
+                        let mut m = LinearMachine {
+                            a: [z; 5],
+                            b: [z; 5],
+                            refs: r,
+                            n: p.n,
+                            weights: weights.clone(),
+                            rel,
+                            dc_max: set.dc_max,
+                            mandelbrot: set.mandelbrot,
+                            r: None,
+                        };
+                        m.a[Reg::X as usize] = Cx::from_f64(1.0, 0.0, &());
+                        S::step(&mut m);
+                        Bla {
+                            a: m.a[Reg::X as usize],
+                            b: m.b[Reg::X as usize],
+                            r: m.r.unwrap_or(Fx::ZERO),
+                            len: 1,
+                        }
+                    })
+                    .collect()
+            }
+        }
+        let steps = refs.len().saturating_sub(1);
+        let mut levels = vec![dispatch(params.kind, Level0(params, &refs[..steps], set))];
+        while levels.last().is_some_and(|l| l.len() >= 2) {
+            let prev = levels.last().expect("non-empty");
+            let next: Vec<Bla> = prev
+                .chunks_exact(2)
+                .map(|p| p[0].then(&p[1], set.dc_max))
+                .collect();
+            levels.push(next);
+        }
+        BlaTable { levels }
+    }
+
+    /// The longest approximation that starts at reference index `m`, is valid for `|δ| = d`,
+    /// and does not go past reference index `end` (`None` if only single steps are valid;
+    /// single-step approximations are never used, a perturbation step is exact).
+    #[inline]
+    pub fn lookup(&self, m: usize, d: Fx, end: usize) -> Option<&Bla> {
+        if m == 0 {
+            return None;
+        }
+        let top = (m.trailing_zeros() as usize).min(self.levels.len() - 1);
+        for j in (1..=top).rev() {
+            let len = 1usize << j;
+            if m + len > end {
+                continue;
+            }
+            let b = &self.levels[j][m >> j];
+            if d < b.r {
+                return Some(b);
+            }
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::decimal::Decimal;
+    use crate::scheme::Machine;
+
+    fn params(kind: SchemeKind, n: u32) -> SchemeParams {
+        let d = |s: &str| s.parse::<Decimal>().unwrap();
+        SchemeParams::new(kind, n, d("0.7"), d("0.4"), d("0.9")).unwrap()
+    }
+
+    /// Reference steps in f64 from `x0` at `c`.
+    fn reference(p: &SchemeParams, c: (f64, f64), x0: (f64, f64), len: usize) -> Vec<RefStep<f64>> {
+        let mut m = Machine::<f64>::new(p, &Cx::new(c.0, c.1), &());
+        m.set_x(&Cx::new(x0.0, x0.1));
+        let mut out = Vec::new();
+        for _ in 0..len {
+            let x = m.x().clone();
+            m.steps(p.kind, 1);
+            let st = [m.stage(0).clone(), m.stage(1).clone()];
+            out.push(RefStep { x, stages: st });
+        }
+        out
+    }
+
+    struct Steps<'a>(&'a mut DeltaMachine<f64>, &'a [RefStep<f64>]);
+    impl WithScheme for Steps<'_> {
+        type Output = ();
+        fn run<S: Scheme>(self) {
+            for r in self.1 {
+                self.0.step::<S>(r);
+            }
+        }
+    }
+
+    #[test]
+    fn deltas_follow_the_direct_orbit_for_every_scheme() {
+        for kind in SchemeKind::ALL {
+            for n in [2, 3, 4, 5] {
+                let p = params(kind, n);
+                let (c, dc) = ((-0.2, 0.1), (1e-7, -2e-7));
+                let (x0, dx) = ((0.05, -0.1), (3e-7, 1e-7));
+                let refs = reference(&p, c, x0, 6);
+                let pix = reference(&p, (c.0 + dc.0, c.1 + dc.1), (x0.0 + dx.0, x0.1 + dx.1), 7);
+                let mut m = DeltaMachine::new(&p, &Cx::new(dc.0, dc.1), &());
+                m.set_delta(&Cx::new(dx.0, dx.1));
+                dispatch(kind, Steps(&mut m, &refs));
+                // The reference's X_6, one step past its last recorded step.
+                let mut mm = Machine::<f64>::new(&p, &Cx::new(c.0, c.1), &());
+                mm.set_x(&refs[5].x);
+                mm.steps(kind, 1);
+                let got = m.delta().to_f64();
+                let want = (pix[6].x.re - mm.x().re, pix[6].x.im - mm.x().im);
+                let err = (got.0 - want.0).hypot(got.1 - want.1);
+                assert!(
+                    err < 1e-9 * want.0.hypot(want.1),
+                    "{kind} n={n}: {got:?} vs {want:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn linear_coefficients_are_the_derivatives() {
+        // A = ∂F/∂x and B = ∂F/∂c from dual numbers, for every scheme.
+        for kind in SchemeKind::ALL {
+            let p = params(kind, 3);
+            let (c, x) = (Cx::new(-0.2, 0.1), Cx::new(0.3, -0.2));
+            let refs = reference(&p, (c.re, c.im), (x.re, x.im), 2);
+            let fx: Vec<RefStep<Fx>> = refs
+                .iter()
+                .map(|r| RefStep {
+                    x: Cx::new(Fx::from(r.x.re), Fx::from(r.x.im)),
+                    stages: r.stages.clone().map(|s| Cx::new(Fx::from(s.re), Fx::from(s.im))),
+                })
+                .collect();
+            let set = BlaSettings {
+                epsilon: 1e-10,
+                dc_max: Fx::ZERO,
+                mandelbrot: true,
+            };
+            let t = BlaTable::build(&p, &fx, &set);
+            let a = t.levels[0][0].a.to_f64();
+            let b = t.levels[0][0].b.to_f64();
+            let da = crate::poly::multiplier(&p, &c, &x, 1).to_f64();
+            let mut m =
+                Machine::<crate::dual::Dual<f64>>::new(&p, &crate::dual::seed(&c, true), &());
+            m.set_x(&crate::dual::seed(&x, false));
+            m.steps(kind, 1);
+            let db = crate::dual::derivative(m.x()).to_f64();
+            assert!((a.0 - da.0).abs() + (a.1 - da.1).abs() < 1e-12, "{kind}");
+            assert!((b.0 - db.0).abs() + (b.1 - db.1).abs() < 1e-12, "{kind}");
+            assert!(t.levels[0][0].r > Fx::ZERO);
+        }
+    }
+}

@@ -1,0 +1,401 @@
+//! [`Fx`]: an `f64` mantissa with its own `i32` binary exponent, for the deltas, pixel offsets
+//! and approximation coefficients of zooms past `1e-308`, where `f64` underflows.
+//!
+//! The value is `m · 2^e`. Normalisation is lazy: products and sums leave `m` as the hardware
+//! computed it and rescale only when its exponent leaves `±RANGE`, so a chain of operations
+//! costs about two `f64` operations and an integer compare each. Rounding is that of the `f64`
+//! operation on the mantissas (round to nearest), so `Fx` carries 53 significant bits over an
+//! exponent range of about `±2^31` — `1e±646 000 000`.
+
+use crate::decimal::Decimal;
+use crate::real::Real;
+use std::cmp::Ordering;
+
+/// `|exponent of m|` stays at most this: products of two such mantissas cannot overflow.
+const RANGE: i32 = 400;
+/// Exponent of zero: far below every non-zero value, so comparisons and sums need no case.
+const ZERO_E: i32 = i32::MIN / 4;
+
+/// An extended-exponent float, `m · 2^e` (see the module doc).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Fx {
+    m: f64,
+    e: i32,
+}
+
+/// Unbiased exponent of a normal `f64` (`⌊log2 |v|⌋`).
+#[inline(always)]
+fn exponent(v: f64) -> i32 {
+    ((v.to_bits() >> 52) & 0x7ff) as i32 - 1023
+}
+
+/// `2^k` for `-1022 ≤ k ≤ 1023`.
+#[inline(always)]
+fn pow2(k: i32) -> f64 {
+    debug_assert!((-1022..=1023).contains(&k));
+    f64::from_bits(((k + 1023) as u64) << 52)
+}
+
+/// `v · 2^k` for any `k`, with `f64`'s overflow and gradual underflow.
+fn scale(v: f64, k: i32) -> f64 {
+    let k = k.clamp(-2200, 2200);
+    let (a, b) = (k / 3, k - 2 * (k / 3));
+    v * pow2(a) * pow2(a) * pow2(b.clamp(-1022, 1023))
+}
+
+impl Fx {
+    pub const ZERO: Fx = Fx { m: 0.0, e: ZERO_E };
+
+    /// `m · 2^e` exactly (renormalised).
+    #[inline(always)]
+    pub fn new(m: f64, e: i32) -> Fx {
+        Fx { m, e }.normalized()
+    }
+
+    /// The mantissa in `[1, 2)` and the exponent: `self = m · 2^e` (`(0, ZERO_E)` for zero).
+    pub fn parts(self) -> (f64, i32) {
+        let n = self.normalized();
+        (n.m, n.e)
+    }
+
+    /// `⌊log2 |self|⌋` (a very negative number for zero).
+    #[inline(always)]
+    pub fn log2_floor(self) -> i32 {
+        if self.m == 0.0 {
+            ZERO_E
+        } else {
+            self.e.saturating_add(exponent(self.m))
+        }
+    }
+
+    #[inline(always)]
+    fn normalized(self) -> Fx {
+        let m = self.m;
+        if m == 0.0 {
+            return Fx::ZERO;
+        }
+        if !m.is_finite() {
+            return Fx { m, e: 0 };
+        }
+        let k = exponent(m);
+        if k == -1023 {
+            // Subnormal mantissa (only from `from_f64`): scale it up first.
+            return Fx::new(m * pow2(600), self.e - 600);
+        }
+        Fx {
+            m: m * pow2(-k),
+            e: self.e.saturating_add(k),
+        }
+    }
+
+    /// Renormalises only when the mantissa's exponent left `±RANGE` (the lazy step).
+    #[inline(always)]
+    fn lazy(m: f64, e: i32) -> Fx {
+        let k = exponent(m);
+        if (-RANGE..=RANGE).contains(&k) {
+            Fx { m, e }
+        } else {
+            Fx { m, e }.normalized()
+        }
+    }
+
+    #[inline(always)]
+    fn mul(a: Fx, b: Fx) -> Fx {
+        let m = a.m * b.m;
+        if m == 0.0 {
+            return if m.is_nan() { Fx { m, e: 0 } } else { Fx::ZERO };
+        }
+        Fx::lazy(m, a.e.saturating_add(b.e).max(ZERO_E))
+    }
+
+    #[inline(always)]
+    fn add(a: Fx, b: Fx) -> Fx {
+        if b.m == 0.0 {
+            return a;
+        }
+        if a.m == 0.0 {
+            return b;
+        }
+        let (ta, tb) = (a.log2_floor(), b.log2_floor());
+        if ta > tb + 60 {
+            return a;
+        }
+        if tb > ta + 60 {
+            return b;
+        }
+        // Align on the exponent of the larger part; the shift is at most 60 + 2·RANGE bits.
+        let (hi, lo) = if ta >= tb { (a, b) } else { (b, a) };
+        let m = hi.m + lo.m * pow2(lo.e - hi.e);
+        if m == 0.0 {
+            return Fx::ZERO;
+        }
+        Fx::lazy(m, hi.e)
+    }
+
+    #[inline(always)]
+    fn neg(self) -> Fx {
+        Fx {
+            m: -self.m,
+            e: self.e,
+        }
+    }
+}
+
+impl From<f64> for Fx {
+    #[inline(always)]
+    fn from(v: f64) -> Fx {
+        Fx { m: v, e: 0 }.normalized()
+    }
+}
+
+impl PartialEq for Fx {
+    fn eq(&self, other: &Self) -> bool {
+        self.partial_cmp(other) == Some(Ordering::Equal)
+    }
+}
+
+impl PartialOrd for Fx {
+    #[inline(always)]
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Fx::add(*self, other.neg()).m.partial_cmp(&0.0)
+    }
+}
+
+impl Real for Fx {
+    type Ctx = ();
+
+    fn precision(_: &()) -> u32 {
+        53
+    }
+    fn ctx(&self) {}
+    fn type_name() -> &'static str {
+        "fx"
+    }
+    #[inline(always)]
+    fn from_f64(v: f64, _: &()) -> Self {
+        Fx::from(v)
+    }
+    /// Within a few ulps (the mantissa is correctly rounded, the power of ten is built by
+    /// squaring in `Fx`); exact conversions of deep coordinates go through MPFR instead.
+    fn from_decimal(d: &Decimal, _: &()) -> Self {
+        let s = d.canonical();
+        let (digits, exp) = match s.split_once('e') {
+            Some((m, e)) => (m, e.parse::<i64>().unwrap_or(0)),
+            None => return Fx::ZERO,
+        };
+        let (sign, digits) = match digits.strip_prefix('-') {
+            Some(d) => (-1.0, d),
+            None => (1.0, digits),
+        };
+        // value = 0.DIGITS · 10^(exp + len); 40 digits decide the f64 mantissa.
+        let head = &digits[..digits.len().min(40)];
+        let m: f64 = format!("0.{head}").parse().unwrap_or(0.0);
+        let k = exp.saturating_add(digits.len() as i64);
+        let (mut base, mut left, mut p) = (Fx::from(10.0), k.unsigned_abs(), Fx::from(1.0));
+        while left > 0 {
+            if left & 1 == 1 {
+                p = Fx::mul(p, base);
+            }
+            base = Fx::mul(base, base);
+            left >>= 1;
+        }
+        let mut r = Fx::from(sign * m);
+        if k < 0 {
+            r.div_assign(&p);
+        } else {
+            r = Fx::mul(r, p);
+        }
+        r
+    }
+    #[inline(always)]
+    fn to_f64(&self) -> f64 {
+        if self.m == 0.0 || !self.m.is_finite() {
+            return self.m;
+        }
+        let e = self.e;
+        if (-RANGE..=RANGE).contains(&e) {
+            self.m * pow2(e)
+        } else {
+            scale(self.m, e)
+        }
+    }
+    fn to_sci(&self, digits: usize) -> String {
+        if self.m == 0.0 || !self.m.is_finite() {
+            return self.m.to_sci(digits);
+        }
+        let (m, e) = self.parts();
+        let l = m.abs().log10() + f64::from(e) * std::f64::consts::LOG10_2;
+        let e10 = l.floor();
+        let mant = 10f64.powf(l - e10).copysign(m);
+        let s = format!("{:.*}", digits.max(1) - 1, mant);
+        // Rounding may give 10.0…: let the f64 printer renormalise it.
+        let v: f64 = s.parse().unwrap_or(mant);
+        let printed = crate::decimal::normalize_sci(&format!("{:.*e}", digits.max(1) - 1, v));
+        let (pm, pe) = printed.split_once('e').unwrap_or((&printed, "0"));
+        format!("{pm}e{}", pe.parse::<i64>().unwrap_or(0) + e10 as i64)
+    }
+    #[inline(always)]
+    fn set(&mut self, a: &Self) {
+        *self = *a;
+    }
+    #[inline(always)]
+    fn add_assign(&mut self, a: &Self) {
+        *self = Fx::add(*self, *a);
+    }
+    #[inline(always)]
+    fn sub_assign(&mut self, a: &Self) {
+        *self = Fx::add(*self, a.neg());
+    }
+    #[inline(always)]
+    fn mul_assign(&mut self, a: &Self) {
+        *self = Fx::mul(*self, *a);
+    }
+    fn div_assign(&mut self, a: &Self) {
+        let (am, ae) = a.parts();
+        let (sm, se) = self.parts();
+        *self = if sm == 0.0 {
+            Fx { m: sm / am, e: 0 }.normalized()
+        } else {
+            Fx::new(sm / am, se.saturating_sub(ae))
+        };
+    }
+    #[inline(always)]
+    fn neg_assign(&mut self) {
+        self.m = -self.m;
+    }
+    #[inline(always)]
+    fn mul2_assign(&mut self) {
+        self.e = self.e.saturating_add(1);
+        if self.m == 0.0 {
+            self.e = ZERO_E;
+        }
+    }
+    #[inline(always)]
+    fn abs_assign(&mut self) {
+        self.m = self.m.abs();
+    }
+    fn sqrt_assign(&mut self) {
+        let (m, e) = self.parts();
+        if m == 0.0 {
+            return;
+        }
+        // Make the exponent even so it halves exactly.
+        let (m, e) = if e % 2 != 0 { (m * 2.0, e - 1) } else { (m, e) };
+        *self = Fx::new(m.sqrt(), e / 2);
+    }
+    #[inline(always)]
+    fn assign_add(&mut self, a: &Self, b: &Self) {
+        *self = Fx::add(*a, *b);
+    }
+    #[inline(always)]
+    fn assign_sub(&mut self, a: &Self, b: &Self) {
+        *self = Fx::add(*a, b.neg());
+    }
+    #[inline(always)]
+    fn assign_mul(&mut self, a: &Self, b: &Self) {
+        *self = Fx::mul(*a, *b);
+    }
+    #[inline(always)]
+    fn add_mul(&mut self, a: &Self, b: &Self) {
+        *self = Fx::add(*self, Fx::mul(*a, *b));
+    }
+    #[inline(always)]
+    fn sub_mul(&mut self, a: &Self, b: &Self) {
+        *self = Fx::add(*self, Fx::mul(*a, *b).neg());
+    }
+    #[inline(always)]
+    fn is_finite(&self) -> bool {
+        self.m.is_finite()
+    }
+    #[inline(always)]
+    fn is_zero(&self) -> bool {
+        self.m == 0.0
+    }
+    #[inline(always)]
+    fn is_sign_negative(&self) -> bool {
+        self.m.is_sign_negative()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn fx(v: f64) -> Fx {
+        Fx::from(v)
+    }
+
+    #[test]
+    fn values_far_below_f64_keep_53_bits() {
+        // (1e-200)^5 = 1e-1000: zero in f64, exact-to-rounding here.
+        let mut p = fx(1.0);
+        for _ in 0..5 {
+            p.mul_assign(&Fx::from_decimal(&"1e-200".parse().unwrap(), &()));
+        }
+        let want = Fx::from_decimal(&"1e-1000".parse().unwrap(), &());
+        let mut q = p;
+        q.div_assign(&want);
+        assert!((q.to_f64() - 1.0).abs() < 1e-14, "{}", q.to_f64());
+        assert_eq!(p.to_f64(), 0.0);
+        assert_eq!(p.to_sci(6), "1.00000e-1000");
+        // Sums across a gap larger than 53 bits return the larger operand.
+        let mut s = want;
+        s.add_assign(&fx(1.0));
+        assert_eq!(s.to_f64(), 1.0);
+        assert!(want > Fx::ZERO && -want.to_f64() <= 0.0 && want < fx(1e-300));
+    }
+
+    #[test]
+    fn square_root_and_signs() {
+        let mut v = Fx::new(1.0, -2001);
+        v.sqrt_assign();
+        let (m, e) = v.parts();
+        assert_eq!(e, -1001);
+        assert!((m - std::f64::consts::SQRT_2).abs() < 1e-15);
+        let mut n = fx(-3.0);
+        n.abs_assign();
+        assert_eq!(n.to_f64(), 3.0);
+        assert!(fx(-1.0).is_sign_negative() && Fx::ZERO.is_zero());
+    }
+
+    proptest! {
+        /// In f64's range, every operation equals the f64 operation to 1 ulp (the exponent
+        /// bookkeeping is exact; only the mantissa operation rounds).
+        #[test]
+        fn matches_f64_in_its_range(a in -1e100f64..1e100, b in -1e100f64..1e100) {
+            let close = |x: Fx, y: f64| {
+                let x = x.to_f64();
+                x == y || (x - y).abs() <= 2.0 * f64::EPSILON * (y.abs().max(x.abs()))
+            };
+            let (fa, fb) = (fx(a), fx(b));
+            let mut r = Fx::ZERO;
+            r.assign_add(&fa, &fb);
+            prop_assert!(close(r, a + b));
+            r.assign_sub(&fa, &fb);
+            prop_assert!(close(r, a - b));
+            r.assign_mul(&fa, &fb);
+            prop_assert!(close(r, a * b));
+            r = fa;
+            r.div_assign(&fb);
+            prop_assert!(close(r, a / b));
+            prop_assert_eq!(fa.partial_cmp(&fb), a.partial_cmp(&b));
+        }
+
+        /// Scaling both operands by `2^k` for any `k` scales the result exactly.
+        #[test]
+        fn scale_invariance(a in -1e3f64..1e3, b in -1e3f64..1e3, k in -100_000i32..100_000) {
+            let s = |v: f64| Fx::new(v, k);
+            let mut sum = Fx::ZERO;
+            sum.assign_add(&s(a), &s(b));
+            let (m1, e1) = sum.parts();
+            let (m2, e2) = fx(a + b).parts();
+            prop_assert!(m1 == m2 && (m1 == 0.0 || e1 == e2 + k));
+            let mut prod = Fx::ZERO;
+            prod.assign_mul(&s(a), &s(b));
+            let (m1, e1) = prod.parts();
+            let (m2, e2) = fx(a * b).parts();
+            prop_assert!(m1 == m2 && (m1 == 0.0 || e1 == e2 + 2 * k));
+        }
+    }
+}

@@ -1,0 +1,179 @@
+//! Reference orbits for perturbation: the MPFR orbit of one point, with every intermediate
+//! stage, rounded to `f64` and to the extended-exponent [`Fx`] for the pixel loops.
+
+use crate::Mpfr;
+use jungck_core::complex::Cx;
+use jungck_core::decimal::{ComplexDecimal, Decimal};
+use jungck_core::perturb::RefStep;
+use jungck_core::scheme::{Machine, stages};
+use jungck_core::{Fx, SchemeParams};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Extra bits beyond what separates pixels: 53 for the `f64` deltas the orbit's rounding must
+/// stay below after amplification, and guard bits.
+pub const GUARD_BITS: u32 = 96;
+
+/// The MPFR orbit of one point: `X_0 … X_L` and the stages of steps `0 … L−1`.
+#[derive(Clone, Debug)]
+pub struct ReferenceOrbit {
+    /// `steps[k]`: `X_k` and the stages of step `k`; the last entry is `X_L` (stages zero).
+    pub f64: Vec<RefStep<f64>>,
+    pub fx: Vec<RefStep<Fx>>,
+    /// `X_L` escaped (otherwise the orbit stopped at the requested length).
+    pub escaped: bool,
+    /// Precision it was computed at.
+    pub bits: u32,
+}
+
+impl ReferenceOrbit {
+    /// Steps it holds (`L`).
+    pub fn len(&self) -> usize {
+        self.f64.len() - 1
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Bytes an orbit of `steps` steps takes in memory (both roundings).
+    pub fn bytes_for(steps: u64) -> u64 {
+        (steps + 1)
+            * (std::mem::size_of::<RefStep<f64>>() + std::mem::size_of::<RefStep<Fx>>()) as u64
+    }
+}
+
+/// `Mpfr → Fx` exactly to 53 bits, at any exponent.
+pub fn to_fx(v: &Mpfr) -> Fx {
+    if v.0.is_zero() {
+        return Fx::ZERO;
+    }
+    let (m, e) = v.0.to_f64_exp();
+    Fx::new(m, e)
+}
+
+/// `Fx → Mpfr`, exact.
+pub fn from_fx(v: Fx, bits: u32) -> Mpfr {
+    let (m, e) = v.parts();
+    let mut f = rug::Float::with_val(bits.max(53), m);
+    if m != 0.0 {
+        f <<= e;
+    }
+    Mpfr(f)
+}
+
+fn cx_fx(z: &Cx<Mpfr>) -> Cx<Fx> {
+    Cx::new(to_fx(&z.re), to_fx(&z.im))
+}
+
+/// The orbit of `x0` under the scheme at `c`, up to `max_steps` steps or the first escaped
+/// iterate, at the precision of `c`. `None` if `cancel` was raised.
+pub fn reference_orbit(
+    params: &SchemeParams,
+    c: &Cx<Mpfr>,
+    x0: &Cx<Mpfr>,
+    max_steps: u32,
+    bailout: Option<&Decimal>,
+    cancel: Option<&AtomicBool>,
+) -> Option<ReferenceOrbit> {
+    let bits = c.re.0.prec();
+    let mut m = Machine::<Mpfr>::new(params, c, &bits);
+    m.set_user_bailout(
+        bailout
+            .map(|b| <Mpfr as jungck_core::Real>::from_decimal(b, &bits))
+            .as_ref(),
+    );
+    m.set_x(x0);
+    let ns = stages(params.kind);
+    let zero_f = Cx::new(0.0, 0.0);
+    let zero_x = Cx::new(Fx::ZERO, Fx::ZERO);
+    let cap = (max_steps as usize + 1).min(1 << 20);
+    let (mut f, mut x) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
+    let mut escaped = false;
+    for k in 0..=max_steps {
+        let xk = m.x().clone();
+        let (xf, xx) = (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(&xk));
+        if k == max_steps || m.escaped() {
+            escaped = k < max_steps || m.escaped();
+            f.push(RefStep {
+                x: xf,
+                stages: [zero_f, zero_f],
+            });
+            x.push(RefStep {
+                x: xx,
+                stages: [zero_x, zero_x],
+            });
+            break;
+        }
+        if k % 4096 == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return None;
+        }
+        m.steps(params.kind, 1);
+        let mut sf = [zero_f, zero_f];
+        let mut sx = [zero_x, zero_x];
+        for i in 0..ns {
+            let s = m.stage(i);
+            sf[i] = Cx::new(s.re.0.to_f64(), s.im.0.to_f64());
+            sx[i] = cx_fx(s);
+        }
+        f.push(RefStep { x: xf, stages: sf });
+        x.push(RefStep { x: xx, stages: sx });
+    }
+    Some(ReferenceOrbit {
+        f64: f,
+        fx: x,
+        escaped,
+        bits,
+    })
+}
+
+/// Bits a deep view needs: enough to resolve `2^-GUARD_BITS` of a pixel (`2·radius/height`)
+/// at the scale of the centre. More digits in the centre than this do not change the image.
+pub fn view_bits(center: &ComplexDecimal, radius: &Decimal, height: u32) -> u64 {
+    let order = |d: &Decimal| d.order().unwrap_or(i64::MIN / 4);
+    let scale = order(&center.re).max(order(&center.im)).max(0) + 1;
+    let pixel = order(radius) + 1 - i64::from(height.max(1).ilog10()); // ≥ log10 of the spacing
+    let decades = (scale - pixel + 1).max(1) as f64;
+    (decades * std::f64::consts::LOG2_10).ceil() as u64 + u64::from(GUARD_BITS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use jungck_core::Real;
+
+    #[test]
+    fn fx_round_trips_through_mpfr_at_any_exponent() {
+        let v = Mpfr::from_decimal(&"-3.25e-5000".parse().unwrap(), &200);
+        let f = to_fx(&v);
+        let (m, e) = f.parts();
+        assert!(m < 0.0 && e < -16000);
+        let back = from_fx(f, 200);
+        let d = rug::Float::with_val(200, &back.0 - &v.0);
+        let rel = (d / v.0.clone()).to_f64().abs();
+        assert!(rel < 1e-15, "{rel}");
+    }
+
+    #[test]
+    fn precision_follows_the_radius_not_the_centre_digits() {
+        let c: ComplexDecimal = format!("-1.{}", "7".repeat(100_000)).parse().unwrap();
+        let bits = view_bits(&c, &"1e-1000".parse().unwrap(), 720);
+        assert!((3300..3500).contains(&bits), "{bits}");
+        let shallow = view_bits(&"0".parse().unwrap(), &"2".parse().unwrap(), 100);
+        assert!(shallow < 110, "{shallow}");
+    }
+
+    #[test]
+    fn the_orbit_records_every_stage() {
+        let p = SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap();
+        let c = Cx::new(Mpfr::from_f64(-0.5, &128), Mpfr::from_f64(0.1, &128));
+        let x0 = Cx::new(Mpfr::from_f64(0.0, &128), Mpfr::from_f64(0.0, &128));
+        let o = reference_orbit(&p, &c, &x0, 50, None, None).unwrap();
+        assert_eq!(o.len(), 50);
+        assert!(!o.escaped);
+        // Y_0 = β T(0) + (1−β)·0 = c/2.
+        assert_eq!(o.f64[0].stages[0].to_f64(), (-0.25, 0.05));
+        let far = Cx::new(Mpfr::from_f64(3.0, &128), Mpfr::from_f64(0.0, &128));
+        let e = reference_orbit(&p, &far, &x0, 50, None, None).unwrap();
+        assert!(e.escaped && e.len() < 50);
+    }
+}
