@@ -14,8 +14,10 @@ use jungck_render::frame::auto_frame;
 use jungck_render::npy::npy_u32;
 use jungck_render::pngmeta::{PARAMS_KEY, encode_png_with_text, read_png_text};
 use jungck_render::view::{MAX_SIDE, default_memory_limit};
+use jungck_render::deep::Prepared;
 use jungck_render::{
-    EngineOptions, Partial, Plane, RenderControl, RenderSpec, View, render, render_into,
+    DeepOptions, Engine, EngineOptions, Partial, Plane, RenderControl, RenderSpec, View, render,
+    render_into,
 };
 use std::path::{Path, PathBuf};
 
@@ -99,6 +101,39 @@ pub struct RunArgs {
     /// Report the kernel, threads, timing and throughput.
     #[arg(long, short = 'v')]
     pub verbose: bool,
+    /// auto (f64 while it resolves the pixels, bla deeper), f64, perturbation, bla, or mpfr
+    /// (direct per-pixel MPFR: the slow ground truth).
+    #[arg(long, default_value = "auto", value_parser = parse_engine)]
+    pub engine: Engine,
+    /// MPFR bits of the reference orbits (or of every pixel for --engine mpfr); default: what
+    /// the radius needs. Lower than that is refused.
+    #[arg(long, value_parser = parse_precision, allow_hyphen_values = true)]
+    pub precision: Option<u32>,
+    /// BLA tolerance: the relative size of the terms a bilinear approximation neglects per T
+    /// (default 2^-40; larger skips more and risks more pixels differing from perturbation).
+    #[arg(long, value_parser = parse_epsilon, allow_hyphen_values = true)]
+    pub bla_epsilon: Option<f64>,
+}
+
+fn parse_epsilon(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v < 1.0 && v >= 1e-300 => Ok(v),
+        _ => Err("must be a number with 1e-300 <= epsilon < 1, e.g. 1e-12".into()),
+    }
+}
+
+fn parse_engine(s: &str) -> Result<Engine, String> {
+    s.parse()
+}
+
+fn parse_precision(s: &str) -> Result<u32, String> {
+    parse_whole(
+        s,
+        u64::from(jungck_mpfr::MIN_PRECISION.max(53)),
+        u64::from(jungck_mpfr::MAX_PRECISION),
+        " bits",
+    )
+    .map(|v| v as u32)
 }
 
 /// `123`, `64K`, `512M`, `8G` (powers of 1024).
@@ -360,7 +395,16 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     let limit = run.max_memory.unwrap_or_else(default_memory_limit);
     let text = job.to_text();
     let cp = checkpoint::checkpoint_path(out);
-    let mut partial = Partial::new(&job.spec, limit).map_err(|e| UsageError(e.to_string()))?;
+    let engine = run.engine.resolve(&job.spec);
+    let mut partial = if engine == Engine::F64 {
+        Partial::new(&job.spec, limit).map_err(|e| UsageError(e.to_string()))?
+    } else {
+        job.spec
+            .view
+            .validate_common(limit)
+            .map_err(|e| UsageError(e.to_string()))?;
+        Partial::new_unchecked(&job.spec)
+    };
     if run.resume {
         match std::fs::read(&cp) {
             Ok(bytes) => {
@@ -389,6 +433,32 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     }
     install_interrupt_handler();
     let start = std::time::Instant::now();
+    let mut deep = if engine == Engine::F64 {
+        None
+    } else {
+        let opts = DeepOptions {
+            engine,
+            precision: run.precision,
+            bla_epsilon: run.bla_epsilon.unwrap_or(DeepOptions::default().bla_epsilon),
+            ..DeepOptions::default()
+        };
+        if run.verbose {
+            eprintln!("computing the reference orbits ({} engine)", engine.name());
+        }
+        match Prepared::new(&job.spec, opts, limit, Some(&CANCEL)) {
+            Ok(p) => Some(p),
+            Err(jungck_render::DeepError::Cancelled) => {
+                return Err(Interrupted {
+                    done: partial.rows_done(),
+                    total: partial.done.len(),
+                    checkpoint: "(nothing: interrupted before the first row)".into(),
+                }
+                .into());
+            }
+            Err(e) => return Err(UsageError(e.to_string()).into()),
+        }
+    };
+    let ref_secs = start.elapsed().as_secs_f64();
     let total = partial.done.len();
     let bar = std::sync::OnceLock::<indicatif::ProgressBar>::new();
     let last_cp = std::sync::Mutex::new(std::time::Instant::now());
@@ -419,8 +489,11 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         cancel: Some(&CANCEL),
         after_batch: Some(&after),
     };
-    let complete = render_into(&job.spec, EngineOptions::default(), &mut partial, &ctl)
-        .map_err(|e| UsageError(e.to_string()))?;
+    let complete = match deep.as_mut() {
+        None => render_into(&job.spec, EngineOptions::default(), &mut partial, &ctl),
+        Some(p) => p.render_into(&mut partial, &ctl),
+    }
+    .map_err(|e| UsageError(e.to_string()))?;
     if let Some(b) = bar.get() {
         b.finish_and_clear();
     }
@@ -448,15 +521,38 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     let _ = std::fs::remove_file(&cp);
     if run.verbose {
         let secs = start.elapsed().as_secs_f64();
+        let kernel = match &deep {
+            None => jungck_render::engine::KernelChoice::select(jungck_render::Isa::Auto)
+                .name()
+                .to_string(),
+            Some(p) => format!("{} at {} bits", engine.name(), p.bits()),
+        };
         eprintln!(
-            "kernel {}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s)",
-            jungck_render::engine::KernelChoice::select(jungck_render::Isa::Auto).name(),
+            "kernel {kernel}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s)",
             rayon::current_num_threads(),
             counts.width,
             counts.height,
             counts.iterations,
             counts.iterations as f64 / secs.max(1e-9)
         );
+        if let Some(p) = &deep {
+            let st = p.stats();
+            eprintln!(
+                "references: {} at {} (steps {:?}) in {ref_secs:.3} s; {} steps skipped by {} \
+                 BLA jumps; glitches: {} pixels corrected by critical-point references, {} \
+                 recomputed in MPFR",
+                st.reference_steps.len(),
+                match st.nucleus_period {
+                    Some(p) => format!("the nucleus of period {p} near the centre"),
+                    None => "the centre".into(),
+                },
+                st.reference_steps,
+                st.bla_steps,
+                st.bla_jumps,
+                st.corrected_pixels,
+                st.mpfr_pixels
+            );
+        }
     }
     Ok(())
 }
@@ -495,7 +591,7 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
     let limit = image.run.max_memory.unwrap_or_else(default_memory_limit);
     // Refuse impossible sizes before the framing pre-pass.
     spec.view
-        .validate(limit)
+        .validate_common(limit)
         .map_err(|e| UsageError(e.to_string()))?;
     spec.view = match (&image.center, &image.radius) {
         (Some(c), Some(r)) => View {
@@ -513,9 +609,12 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
             .into());
         }
     };
-    spec.view
-        .validate(limit)
-        .map_err(|e| UsageError(e.to_string()))?;
+    // The f64 engine must resolve the pixels; the deep engines check the view themselves.
+    if image.run.engine == Engine::F64 {
+        spec.view
+            .validate(limit)
+            .map_err(|e| UsageError(e.to_string()))?;
+    }
     let period: f64 = image.period.to_string().parse().unwrap_or(32.0);
     Ok(Job {
         spec,

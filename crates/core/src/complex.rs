@@ -75,6 +75,12 @@ impl<R: Real> Cx<R> {
 
     /// `self = a − b`.
     #[inline(always)]
+    pub fn assign_add(&mut self, a: &Self, b: &Self) {
+        self.re.assign_add(&a.re, &b.re);
+        self.im.assign_add(&a.im, &b.im);
+    }
+
+    #[inline(always)]
     pub fn assign_sub(&mut self, a: &Self, b: &Self) {
         self.re.assign_sub(&a.re, &b.re);
         self.im.assign_sub(&a.im, &b.im);

@@ -114,6 +114,12 @@ impl<R: Real> DeltaMachine<R> {
         &self.dc
     }
 
+    /// A new pixel's `Δc` (the machine is cloned per pixel from one template).
+    #[inline(always)]
+    pub fn set_dc(&mut self, dc: &Cx<R>) {
+        self.dc.set(dc);
+    }
+
     /// One step `δ ← F(X_k + δ) − X_{k+1}` against reference step `r`.
     #[inline(always)]
     pub fn step<S: Scheme>(&mut self, r: &RefStep<R>) {
@@ -217,6 +223,10 @@ pub struct Bla {
     pub b: Cx<Fx>,
     pub r: Fx,
     pub len: u32,
+    /// `r²` in `f64` (0 when it underflows: such entries are only usable by `Fx` deltas).
+    pub r2_f64: f64,
+    /// `A` and `B` in `f64` when both are finite there, for deltas that live in `f64`.
+    pub ab_f64: Option<(Cx<f64>, Cx<f64>)>,
 }
 
 impl Bla {
@@ -226,7 +236,7 @@ impl Bla {
         let mut s = Scratch::new(&());
         let mut a = next.a;
         a.mul_assign(&self.a, &mut s);
-        let mut b = next.b;
+        let mut b = next.a;
         b.mul_assign(&self.b, &mut s);
         b.add_assign(&next.b);
         let mut r2 = next.r;
@@ -241,11 +251,21 @@ impl Bla {
             q.div_assign(&a1);
             q
         };
+        Bla::new(a, b, if r2 < self.r { r2 } else { self.r }, self.len + next.len)
+    }
+
+    /// An entry with its `f64` copies filled in.
+    pub fn new(a: Cx<Fx>, b: Cx<Fx>, r: Fx, len: u32) -> Bla {
+        let (af, bf) = (a.to_f64(), b.to_f64());
+        let finite = [af.0, af.1, bf.0, bf.1].iter().all(|v| v.is_finite());
+        let rf = r.to_f64();
         Bla {
             a,
             b,
-            r: if r2 < self.r { r2 } else { self.r },
-            len: self.len + next.len,
+            r,
+            len,
+            r2_f64: rf * rf,
+            ab_f64: finite.then(|| (Cx::new(af.0, af.1), Cx::new(bf.0, bf.1))),
         }
     }
 
@@ -395,12 +415,12 @@ impl BlaTable {
                         };
                         m.a[Reg::X as usize] = Cx::from_f64(1.0, 0.0, &());
                         S::step(&mut m);
-                        Bla {
-                            a: m.a[Reg::X as usize],
-                            b: m.b[Reg::X as usize],
-                            r: m.r.unwrap_or(Fx::ZERO),
-                            len: 1,
-                        }
+                        Bla::new(
+                            m.a[Reg::X as usize],
+                            m.b[Reg::X as usize],
+                            m.r.unwrap_or(Fx::ZERO),
+                            1,
+                        )
                     })
                     .collect()
             }
@@ -418,27 +438,129 @@ impl BlaTable {
         BlaTable { levels }
     }
 
-    /// The longest approximation that starts at reference index `m`, is valid for `|δ| = d`,
-    /// and does not go past reference index `end` (`None` if only single steps are valid;
-    /// single-step approximations are never used, a perturbation step is exact).
-    #[inline]
-    pub fn lookup(&self, m: usize, d: Fx, end: usize) -> Option<&Bla> {
+    /// The longest entry that starts at reference index `m`, ends by index `end` and is valid
+    /// (`within`: `|δ| < r`). A merged entry's radius is at most its first half's, so the
+    /// search climbs from level 1 and stops at the first level that fails. Level 0 is never
+    /// used: a single step is done exactly instead.
+    #[inline(always)]
+    pub fn lookup(&self, m: usize, end: usize, within: impl Fn(&Bla) -> bool) -> Option<&Bla> {
         if m == 0 {
             return None;
         }
         let top = (m.trailing_zeros() as usize).min(self.levels.len() - 1);
-        for j in (1..=top).rev() {
-            let len = 1usize << j;
-            if m + len > end {
-                continue;
+        let mut found = None;
+        for j in 1..=top {
+            if m + (1 << j) > end {
+                break;
             }
             let b = &self.levels[j][m >> j];
-            if d < b.r {
-                return Some(b);
+            if !within(b) {
+                break;
             }
+            found = Some(b);
         }
-        None
+        found
     }
+}
+
+/// A periodic point of the parameter plane near the reference's `c`, found without MPFR.
+#[derive(Clone, Copy, Debug)]
+pub struct NucleusOffset {
+    /// The period `p`: `F_c^p(z0) = z0` at `c = C + u`.
+    pub period: u32,
+    /// `u`, the nucleus minus the reference's `c`.
+    pub u: Cx<Fx>,
+}
+
+/// Finds a nucleus within `rho` of the reference's `c` (Mandelbrot plane): the period is the
+/// first `k` at which the disc of parameters of radius `rho` maps over `z0` (to first order,
+/// `|X_k − z0| < |dX_k/dc|·rho`: the ball method), and the nucleus is Newton's root of
+/// `G(u) = X_p + δ_p(u) − z0`, with `δ_p(u)` and `G'(u)` by perturbation over dual numbers —
+/// so the search costs a few `p`-step `Fx` orbits, never an MPFR Newton iteration.
+///
+/// `refs` is the reference orbit from `z0` at `C`. `None` if no period shows within the
+/// orbit, or Newton does not settle within `2·rho`.
+pub fn find_nucleus(params: &SchemeParams, refs: &[RefStep<Fx>], rho: Fx) -> Option<NucleusOffset> {
+    use crate::dual::{Dual, derivative, seed, value};
+    type D = Dual<Fx>;
+    let lift = |r: &RefStep<Fx>| RefStep {
+        x: seed(&r.x, false),
+        stages: r.stages.map(|s| seed(&s, false)),
+    };
+    struct Orbit<'a> {
+        params: &'a SchemeParams,
+        refs: &'a [RefStep<Fx>],
+        lift: &'a dyn Fn(&RefStep<Fx>) -> RefStep<D>,
+        u: Cx<Fx>,
+        /// Stop at the first step where the ball test holds (`Some(rho)`), or after `len`.
+        ball: Option<Fx>,
+        len: usize,
+    }
+    impl WithScheme for Orbit<'_> {
+        /// `(steps done, X_k + δ_k − z0, dδ_k/du)`.
+        type Output = (usize, Cx<Fx>, Cx<Fx>);
+        fn run<S: Scheme>(self) -> Self::Output {
+            let z0 = self.refs[0].x;
+            let mut m = DeltaMachine::<D>::new(self.params, &seed(&self.u, true), &());
+            let mut g = Cx::zero(&());
+            for k in 0..self.len.min(self.refs.len() - 1) {
+                m.step::<S>(&(self.lift)(&self.refs[k]));
+                let (v, d) = (value(m.delta()), derivative(m.delta()));
+                g.assign_add(&self.refs[k + 1].x, &v);
+                g.sub_assign(&z0);
+                if let Some(rho) = self.ball {
+                    let (mut gn, mut dn) = (Fx::ZERO, Fx::ZERO);
+                    g.abs_into(&mut gn);
+                    d.abs_into(&mut dn);
+                    dn.mul_assign(&rho);
+                    if gn < dn {
+                        return (k + 1, g, d);
+                    }
+                }
+                if k + 1 == self.len {
+                    return (k + 1, g, d);
+                }
+            }
+            (usize::MAX, g, Cx::zero(&()))
+        }
+    }
+    let zero = Cx::new(Fx::ZERO, Fx::ZERO);
+    let (period, ..) = dispatch(
+        params.kind,
+        Orbit { params, refs, lift: &lift, u: zero, ball: Some(rho), len: usize::MAX },
+    );
+    if period == usize::MAX {
+        return None;
+    }
+    let mut u = zero;
+    let mut sc = Scratch::new(&());
+    let mut two_rho = rho;
+    two_rho.mul2_assign();
+    for _ in 0..64 {
+        let (_, g, d) = dispatch(
+            params.kind,
+            Orbit { params, refs, lift: &lift, u, ball: None, len: period },
+        );
+        if d.re.is_zero() && d.im.is_zero() {
+            return None;
+        }
+        let mut step = d;
+        step.recip_assign(&mut sc);
+        step.mul_assign(&g, &mut sc);
+        u.sub_assign(&step);
+        let (mut un, mut sn) = (Fx::ZERO, Fx::ZERO);
+        u.abs_into(&mut un);
+        step.abs_into(&mut sn);
+        if !u.is_finite() || un > two_rho {
+            return None;
+        }
+        let mut tol = rho;
+        tol.mul_assign(&Fx::from(2f64.powi(-45)));
+        if sn <= tol {
+            return Some(NucleusOffset { period: period as u32, u });
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -500,6 +622,49 @@ mod tests {
                     "{kind} n={n}: {got:?} vs {want:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn extended_deltas_match_f64_deltas_and_scale_past_f64() {
+        for kind in SchemeKind::ALL {
+            let p = params(kind, 2);
+            let refs = reference(&p, (-0.2, 0.1), (0.05, -0.1), 20);
+            let fx: Vec<RefStep<Fx>> = refs
+                .iter()
+                .map(|r| RefStep {
+                    x: Cx::new(Fx::from(r.x.re), Fx::from(r.x.im)),
+                    stages: r.stages.map(|s| Cx::new(Fx::from(s.re), Fx::from(s.im))),
+                })
+                .collect();
+            // Deltas of size 2^-3000 · (1e-3 …): the linear regime, so δ_k/2^-3000 is the
+            // same for any scale; compare with f64 at scale 1e-9 (where δ² is negligible).
+            let (d0, dc) = ((3e-3, 1e-3), (1e-3, -2e-3));
+            let tiny = |v: f64| Fx::new(v, -3000);
+            let mut mf = DeltaMachine::new(&p, &Cx::new(dc.0 * 1e-9, dc.1 * 1e-9), &());
+            mf.set_delta(&Cx::new(d0.0 * 1e-9, d0.1 * 1e-9));
+            let mut mx = DeltaMachine::new(&p, &Cx::new(tiny(dc.0), tiny(dc.1)), &());
+            mx.set_delta(&Cx::new(tiny(d0.0), tiny(d0.1)));
+            struct Both<'a>(&'a mut DeltaMachine<f64>, &'a mut DeltaMachine<Fx>, &'a [RefStep<f64>], &'a [RefStep<Fx>]);
+            impl WithScheme for Both<'_> {
+                type Output = ();
+                fn run<S: Scheme>(self) {
+                    for (a, b) in self.2.iter().zip(self.3) {
+                        self.0.step::<S>(a);
+                        self.1.step::<S>(b);
+                    }
+                }
+            }
+            dispatch(kind, Both(&mut mf, &mut mx, &refs, &fx));
+            let f = mf.delta().to_f64();
+            let (re, ie) = (mx.delta().re.parts(), mx.delta().im.parts());
+            let back = |(m, e): (f64, i32)| m * 2f64.powi(e + 3000) * 1e-9 / 1e-9;
+            let x = (back(re), back(ie));
+            let g = (f.0 / 1e-9, f.1 / 1e-9);
+            assert!(
+                (x.0 - g.0).abs() + (x.1 - g.1).abs() < 1e-5 * (g.0.abs() + g.1.abs()),
+                "{kind}: {x:?} vs {g:?}"
+            );
         }
     }
 

@@ -107,15 +107,15 @@ impl Partial {
     /// An empty render of `spec`, after validating it (sizes, radius, memory).
     pub fn new(spec: &RenderSpec, memory_limit: u64) -> Result<Partial, ViewError> {
         spec.view.validate(memory_limit)?;
-        if spec.max_iter == 0 || spec.max_iter == u32::MAX {
-            return Err(ViewError::Invalid {
-                name: "max-iter",
-                value: spec.max_iter.to_string(),
-                allowed: format!("must be from 1 to {}", u32::MAX - 1),
-            });
-        }
+        check_max_iter(spec.max_iter)?;
+        Ok(Partial::new_unchecked(spec))
+    }
+
+    /// An empty render of `spec` whose view the caller has validated (the deep engines check
+    /// it their own way).
+    pub fn new_unchecked(spec: &RenderSpec) -> Partial {
         let (w, h) = (spec.view.width as usize, spec.view.height as usize);
-        Ok(Partial {
+        Partial {
             counts: Counts {
                 width: spec.view.width,
                 height: spec.view.height,
@@ -125,7 +125,7 @@ impl Partial {
                 max_iter: spec.max_iter,
             },
             done: vec![false; h],
-        })
+        }
     }
 
     pub fn rows_done(&self) -> usize {
@@ -139,6 +139,18 @@ impl Partial {
     pub fn into_counts(self) -> Counts {
         self.counts
     }
+}
+
+/// `1 ≤ max_iter < u32::MAX` (the count `max_iter` means "did not escape").
+pub(crate) fn check_max_iter(max_iter: u32) -> Result<(), ViewError> {
+    if max_iter == 0 || max_iter == u32::MAX {
+        return Err(ViewError::Invalid {
+            name: "max-iter",
+            value: max_iter.to_string(),
+            allowed: format!("must be from 1 to {}", u32::MAX - 1),
+        });
+    }
+    Ok(())
 }
 
 /// How a caller steers a long render: a flag to stop at the next batch of rows, and a callback
@@ -174,17 +186,9 @@ pub fn render_into(
         ln_degree: (step_degree(&spec.params) as f64).ln(),
         detect_cycles: opts.detect_cycles,
     };
-    let (w, h) = (spec.view.width as usize, spec.view.height as usize);
-    if partial.counts.counts.len() != w * h || partial.done.len() != h {
-        return Err(ViewError::Invalid {
-            name: "resume state",
-            value: format!("{}x{}", partial.counts.width, partial.counts.height),
-            allowed: format!("must match the view, {w}x{h}"),
-        });
-    }
     struct Rows<'a, 'b> {
         k: &'a Kernel<'b>,
-        rows: Vec<(usize, &'a mut [u32], &'a mut [f32])>,
+        rows: Vec<Row<'a>>,
         isa: Isa,
     }
     impl WithScheme for Rows<'_, '_> {
@@ -196,6 +200,38 @@ pub fn render_into(
                 .map(|(row, c, s)| row_dispatch::<S>(k, row as u32, c, s, isa))
                 .sum()
         }
+    }
+    run_batches(spec, partial, ctl, |rows| {
+        dispatch(
+            spec.params.kind,
+            Rows {
+                k: &k,
+                rows,
+                isa: opts.isa,
+            },
+        )
+    })
+}
+
+/// A row handed to an engine: its index and its counts and smooth values to fill.
+pub(crate) type Row<'a> = (usize, &'a mut [u32], &'a mut [f32]);
+
+/// The batch loop every engine shares: the rows of `partial` not done yet, a few per core at a
+/// time, given to `work` (which returns the scheme steps it computed); stops early
+/// (`Ok(false)`) when the cancel flag is raised, calls back after every batch.
+pub(crate) fn run_batches(
+    spec: &RenderSpec,
+    partial: &mut Partial,
+    ctl: &RenderControl,
+    mut work: impl FnMut(Vec<Row<'_>>) -> u64,
+) -> Result<bool, ViewError> {
+    let (w, h) = (spec.view.width as usize, spec.view.height as usize);
+    if partial.counts.counts.len() != w * h || partial.done.len() != h {
+        return Err(ViewError::Invalid {
+            name: "resume state",
+            value: format!("{}x{}", partial.counts.width, partial.counts.height),
+            allowed: format!("must match the view, {w}x{h}"),
+        });
     }
     // Batches of a few rows per core keep cancellation and checkpoints prompt.
     let batch = (rayon::current_num_threads() * 4).max(1);
@@ -222,15 +258,7 @@ pub fn render_into(
                 rows.push((row, c, s));
             }
         }
-        let iterations = dispatch(
-            spec.params.kind,
-            Rows {
-                k: &k,
-                rows,
-                isa: opts.isa,
-            },
-        );
-        counts.iterations += iterations;
+        counts.iterations += work(rows);
         for &r in chunk {
             done[r] = true;
         }
@@ -587,7 +615,7 @@ impl<L: Simd> LaneState<L> {
 /// `ν = k + j + 1 − log_D(ln|x_{k+j}| / ln B)` after `j` extra steps past the escape, with
 /// `B² = BIG_SQ` and `D` the degree of one step (docs/math.md §7: the log-log formula needs the
 /// degree of F, n² for Ishikawa, not n).
-fn smooth_value<S: Scheme>(m: &mut Machine<f64>, k: u32, x: (f64, f64), ln_d: f64) -> f32 {
+pub(crate) fn smooth_value<S: Scheme>(m: &mut Machine<f64>, k: u32, x: (f64, f64), ln_d: f64) -> f32 {
     m.set_x(&Cx::new(x.0, x.1));
     let norm = |m: &Machine<f64>| m.x().re * m.x().re + m.x().im * m.x().im;
     let mut last = norm(m);

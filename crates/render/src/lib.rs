@@ -1,10 +1,12 @@
 //! Pixels and files: the f64 escape-time engine, colouring, image and array outputs that never
 //! lose earlier work, and the plots of jungck.
 //!
-//! Like `jungck-core`, this crate never depends on rug (see `docs/ARCHITECTURE.md`).
+//! The deep engines (`deep`) take their reference orbits from `jungck-mpfr`; this crate never
+//! uses rug directly (see `docs/ARCHITECTURE.md`).
 
 pub mod checkpoint;
 pub mod colour;
+pub mod deep;
 pub mod engine;
 pub mod font;
 pub mod frame;
@@ -16,6 +18,7 @@ pub mod pngmeta;
 pub mod symmetry;
 pub mod view;
 
+pub use deep::{DeepError, DeepOptions, DeepStats, Engine};
 pub use engine::{Counts, EngineOptions, Isa, Partial, RenderControl, render, render_into};
 pub use output::{OutputError, check_writable, write_atomic, write_bytes_atomic};
 pub use view::{Plane, RenderSpec, Transform, View, ViewError};

@@ -67,8 +67,9 @@ fn invalid(name: &'static str, value: impl ToString, allowed: &str) -> ViewError
 }
 
 impl View {
-    /// Checks sides, radius and memory (`limit` bytes) before anything is allocated.
-    pub fn validate(&self, limit: u64) -> Result<(), ViewError> {
+    /// What every engine needs: sides, a positive radius and the image's memory (`limit`
+    /// bytes), checked before anything is allocated.
+    pub fn validate_common(&self, limit: u64) -> Result<(), ViewError> {
         for (name, v) in [("width", self.width), ("height", self.height)] {
             if v == 0 || v > MAX_SIDE {
                 return Err(invalid(
@@ -78,6 +79,33 @@ impl View {
                 ));
             }
         }
+        if self.radius <= Decimal::zero() {
+            return Err(invalid("radius", &self.radius, "must be positive"));
+        }
+        let need = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
+        if need > limit {
+            return Err(ViewError::TooLarge {
+                width: self.width,
+                height: self.height,
+                need_mib: need >> 20,
+                limit_mib: limit >> 20,
+            });
+        }
+        Ok(())
+    }
+
+    /// The `f64` engine resolves this view's pixels (see [`View::validate`]).
+    pub fn f64_resolves(&self) -> bool {
+        self.validate_f64().is_ok()
+    }
+
+    /// Checks sides, radius and memory (`limit` bytes) for the `f64` engine.
+    pub fn validate(&self, limit: u64) -> Result<(), ViewError> {
+        self.validate_common(limit)?;
+        self.validate_f64()
+    }
+
+    fn validate_f64(&self) -> Result<(), ViewError> {
         let r = f64::from_decimal(&self.radius, &());
         if self.radius <= Decimal::zero() || !r.is_finite() || r == 0.0 {
             return Err(invalid(
@@ -101,20 +129,11 @@ impl View {
                 &self.radius,
                 &format!(
                     "is too small for f64 at this centre: pixels {:.2e} apart are below f64's resolution \
-                     there; use a radius of at least {min_radius:.1e} (a perturbation engine for \
-                     deeper zooms is not built yet)",
+                     there; use a radius of at least {min_radius:.1e} or a deep engine \
+                     (--engine auto, perturbation, bla or mpfr)",
                     self.step()
                 ),
             ));
-        }
-        let need = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
-        if need > limit {
-            return Err(ViewError::TooLarge {
-                width: self.width,
-                height: self.height,
-                need_mib: need >> 20,
-                limit_mib: limit >> 20,
-            });
         }
         Ok(())
     }

@@ -1,0 +1,1177 @@
+//! Deep zoom: every pixel as a delta from MPFR reference orbits, in `f64` where that holds and
+//! in the extended-exponent [`Fx`] where `f64` would underflow, skipping iterations with
+//! bilinear approximation tables; and direct per-pixel MPFR, the slow ground truth.
+//!
+//! Per pixel (`docs/math.md` §8):
+//! - the orbit is `x_k = X^j_m + δ` against reference `j` at index `m`. The references are the
+//!   orbit of the view's centre and the orbits of the critical points of `F`, all at the centre's
+//!   `c`, so a pixel may switch between them (`F` is autonomous for constant weights);
+//! - **rebasing** (Zhuoran): when the pixel is closer to some reference's start than to the
+//!   reference it follows, or that reference has ended, it continues from index 0 of the
+//!   reference whose start is nearest;
+//! - **glitches**: a pixel that comes within `τ·|δ|` of a critical point of `F` would lose the
+//!   information that tells it from its neighbours (Pauldelbrot's test, generalised from the
+//!   critical point 0 of `z^n + c` to the `D − 1` of `F`). It is counted and rebased onto the
+//!   reference started at that point, where the delta is small again; with those references
+//!   switched off the pixel is recomputed in MPFR instead;
+//! - `δ` is `f64` while it and `Δc` are comfortably inside `f64`'s range, and `Fx` otherwise,
+//!   switching back and forth as the orbit demands, so shallow views pay nothing for depth;
+//! - with BLA, the longest table entry valid for `|δ|` replaces that many steps.
+
+use crate::engine::{Counts, Partial, RenderControl, Row, run_batches, smooth_value};
+use crate::lanes::Simd;
+use crate::view::{Plane, RenderSpec, ViewError};
+use jungck_core::complex::Cx;
+use jungck_core::decimal::ComplexDecimal;
+use jungck_core::perturb::{Bla, BlaSettings, BlaTable, DeltaMachine, RefStep, find_nucleus};
+use jungck_core::poly::{CriticalPoints, aberth};
+use jungck_core::real::Real;
+use jungck_core::scheme::{Machine, Scheme, WithScheme, dispatch, step_degree};
+use jungck_core::{Fx, SchemeParams};
+use jungck_mpfr::reference::{ReferenceOrbit, from_fx, reference_orbit, to_fx, view_bits};
+use jungck_mpfr::{MAX_PRECISION, Mpfr};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Which engine renders the pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// `f64` where it resolves the pixels, BLA otherwise.
+    Auto,
+    /// The direct `f64` SIMD engine.
+    F64,
+    /// Perturbation with rebasing, every step computed.
+    Perturbation,
+    /// Perturbation with bilinear-approximation skipping.
+    Bla,
+    /// Direct per-pixel MPFR (the ground truth; slow).
+    Mpfr,
+}
+
+impl Engine {
+    pub const ALL: [Engine; 5] = [
+        Engine::Auto,
+        Engine::F64,
+        Engine::Perturbation,
+        Engine::Bla,
+        Engine::Mpfr,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Auto => "auto",
+            Engine::F64 => "f64",
+            Engine::Perturbation => "perturbation",
+            Engine::Bla => "bla",
+            Engine::Mpfr => "mpfr",
+        }
+    }
+
+    /// The engine `auto` means for `spec`: `f64` while it resolves the pixels, BLA deeper.
+    pub fn resolve(self, spec: &RenderSpec) -> Engine {
+        match self {
+            Engine::Auto if spec.view.f64_resolves() => Engine::F64,
+            Engine::Auto => Engine::Bla,
+            e => e,
+        }
+    }
+}
+
+impl std::str::FromStr for Engine {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Engine::ALL
+            .into_iter()
+            .find(|e| e.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                format!(
+                    "unknown engine {s:?}: must be one of {}",
+                    Engine::ALL.map(|e| e.name()).join(", ")
+                )
+            })
+    }
+}
+
+/// Settings of the deep engines that do not change what the counts mean.
+#[derive(Clone, Copy, Debug)]
+pub struct DeepOptions {
+    /// `Perturbation`, `Bla` or `Mpfr`.
+    pub engine: Engine,
+    /// MPFR bits of the references (or of every pixel for `Mpfr`); automatic from the radius
+    /// when `None`. A value below what the view needs is refused.
+    pub precision: Option<u32>,
+    /// BLA: relative size of the neglected terms per `T` (math.md §8).
+    pub bla_epsilon: f64,
+    /// Pauldelbrot's tolerance: a pixel within `τ·|δ|` of a critical point of `F` is a glitch.
+    pub glitch_tolerance: f64,
+    /// Rebase onto references started at the critical points of `F` (the glitch correction);
+    /// off, glitched pixels are recomputed in MPFR.
+    pub critical_references: bool,
+}
+
+impl Default for DeepOptions {
+    fn default() -> Self {
+        DeepOptions {
+            engine: Engine::Bla,
+            precision: None,
+            bla_epsilon: 2f64.powi(-40),
+            glitch_tolerance: 1e-3,
+            critical_references: true,
+        }
+    }
+}
+
+/// What a deep render did, for `-v` and the benchmarks.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DeepStats {
+    pub bits: u32,
+    /// The references are at the nucleus of this period near the centre (not at the centre).
+    pub nucleus_period: Option<u32>,
+    /// Steps of each reference orbit (the centre's first).
+    pub reference_steps: Vec<usize>,
+    /// Scheme steps computed per pixel, summed.
+    pub perturbation_steps: u64,
+    /// Steps replaced by BLA jumps, and the jumps.
+    pub bla_steps: u64,
+    pub bla_jumps: u64,
+    /// Pixels that met Pauldelbrot's test and were corrected by a critical-point reference.
+    pub corrected_pixels: u64,
+    /// Pixels recomputed in MPFR (glitches that no reference could correct).
+    pub mpfr_pixels: u64,
+}
+
+/// Why a deep render was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeepError {
+    #[error(transparent)]
+    View(#[from] ViewError),
+    #[error(
+        "--precision {given} is too low for this view: its pixels need at least {need} bits \
+         (leave --precision out to choose it automatically)"
+    )]
+    PrecisionTooLow { given: u32, need: u64 },
+    #[error(
+        "this view needs {need} bits of precision, more than the largest supported \
+         ({MAX_PRECISION}): use a larger --radius"
+    )]
+    PrecisionTooHigh { need: u64 },
+    #[error(
+        "the reference orbits and tables need about {need_mib} MiB ({refs} orbits of up to \
+         {steps} steps), more than the limit of {limit_mib} MiB: lower --max-iter or raise \
+         --max-memory"
+    )]
+    TooLarge {
+        need_mib: u64,
+        limit_mib: u64,
+        refs: usize,
+        steps: u32,
+    },
+    #[error("interrupted")]
+    Cancelled,
+}
+
+/// A reference orbit and what the pixel loops read from it.
+struct Reference {
+    orbit: ReferenceOrbit,
+    table: Option<BlaTable>,
+    start: Cx<f64>,
+    start_fx: Cx<Fx>,
+}
+
+/// Everything computed once per deep render before the pixels.
+pub struct Prepared {
+    spec: RenderSpec,
+    opts: DeepOptions,
+    bits: u32,
+    mandelbrot: bool,
+    /// `c` of the references (the centre for Mandelbrot images, the fixed `c` for Julia).
+    c: Cx<Mpfr>,
+    /// The pixel-plane centre in MPFR.
+    center: Cx<Mpfr>,
+    z0: Cx<Mpfr>,
+    /// Pixel spacing `2r/H`.
+    step: Fx,
+    /// The references' `c` minus the view's (non-zero when a nucleus is the reference).
+    shift: Cx<Fx>,
+    refs: Vec<Reference>,
+    /// Critical points of `F` at `c` that are not the first reference's start, for the test.
+    critical: Vec<Cx<f64>>,
+    /// The first reference starts at a critical point (Picard's 0).
+    main_is_critical: bool,
+    stats: DeepStats,
+}
+
+/// `|x|²` of a complex in `f64`.
+fn norm(z: &Cx<f64>) -> f64 {
+    z.re * z.re + z.im * z.im
+}
+
+impl Prepared {
+    /// Validates the view (sides, memory, precision), finds the critical points and computes
+    /// the reference orbits and BLA tables. `cancel` interrupts the reference computation.
+    pub fn new(
+        spec: &RenderSpec,
+        opts: DeepOptions,
+        memory_limit: u64,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Prepared, DeepError> {
+        spec.view.validate_common(memory_limit)?;
+        crate::engine::check_max_iter(spec.max_iter)?;
+        let (mandelbrot, c_dec, z0_dec) = match &spec.plane {
+            Plane::Julia { c } => (false, c.clone(), ComplexDecimal::zero()),
+            Plane::Mandelbrot { z0 } => (true, spec.view.center.clone(), z0.clone()),
+        };
+        let mut need = view_bits(&spec.view.center, &spec.view.radius, spec.view.height);
+        if !mandelbrot {
+            // Julia images also need the fixed c to the pixels' accuracy.
+            need = need.max(view_bits(&c_dec, &spec.view.radius, spec.view.height));
+        }
+        if need > u64::from(MAX_PRECISION) {
+            return Err(DeepError::PrecisionTooHigh { need });
+        }
+        let bits = match opts.precision {
+            Some(p) if u64::from(p) < need => {
+                return Err(DeepError::PrecisionTooLow { given: p, need });
+            }
+            Some(p) => p,
+            None => need as u32,
+        };
+        let mp = |z: &ComplexDecimal| Cx::<Mpfr>::from_decimal(z, &bits);
+        let (c, center, z0) = (mp(&c_dec), mp(&spec.view.center), mp(&z0_dec));
+        let radius = Mpfr::from_decimal(&spec.view.radius, &bits);
+        let mut step = radius.0.clone() * 2u32;
+        step /= spec.view.height;
+        let step = to_fx(&Mpfr(step));
+
+        let main_start = if mandelbrot { &z0 } else { &center };
+        let main_f = main_start.to_f64();
+        let (critical, main_is_critical) = critical_points(&spec.params, &c_dec, main_f);
+        let with_refs = opts.engine != Engine::Mpfr;
+        let n_refs = if !with_refs {
+            0
+        } else if opts.critical_references {
+            1 + critical.len()
+        } else {
+            1
+        };
+        let steps = u64::from(spec.max_iter);
+        let per_ref = ReferenceOrbit::bytes_for(steps)
+            + if opts.engine == Engine::Bla {
+                BlaTable::bytes_for(steps)
+            } else {
+                0
+            };
+        let image = u64::from(spec.view.width)
+            * u64::from(spec.view.height)
+            * crate::view::BYTES_PER_PIXEL;
+        let total = per_ref * n_refs as u64 + image;
+        if total > memory_limit {
+            return Err(DeepError::TooLarge {
+                need_mib: total >> 20,
+                limit_mib: memory_limit >> 20,
+                refs: n_refs,
+                steps: spec.max_iter,
+            });
+        }
+
+        // The largest |Δc| of the image about the view's centre: half its diagonal plus a pixel.
+        let (w, h) = (f64::from(spec.view.width), f64::from(spec.view.height));
+        let mut half_diag = step;
+        half_diag.mul_assign(&Fx::from(0.5 * (w * w + h * h).sqrt() + 1.0));
+        let orbit = |c: &Cx<Mpfr>, s: &Cx<Mpfr>| {
+            reference_orbit(&spec.params, c, s, spec.max_iter, spec.bailout.as_ref(), cancel)
+                .ok_or(DeepError::Cancelled)
+        };
+        let (mut main, mut ref_c, mut shift, mut nucleus) = (None, c.clone(), Cx::new(Fx::ZERO, Fx::ZERO), None);
+        if with_refs {
+            let centre = orbit(&c, main_start)?;
+            // A centre that escapes before max_iter makes a short reference, and every pixel
+            // that lives longer must rebase and run without BLA past its end. The nucleus of
+            // the minibrot the view is about never escapes: use it when it is near and longer.
+            if mandelbrot && centre.len() < spec.max_iter as usize {
+                if let Some(nu) = find_nucleus(&spec.params, &centre.fx, half_diag) {
+                    let mut cn = c.clone();
+                    cn.add_assign(&Cx::new(from_fx(nu.u.re, bits), from_fx(nu.u.im, bits)));
+                    let o = orbit(&cn, main_start)?;
+                    if o.len() > centre.len() {
+                        main = Some(o);
+                        ref_c = cn;
+                        shift = nu.u;
+                        nucleus = Some(nu.period);
+                    }
+                }
+            }
+            if main.is_none() {
+                main = Some(centre);
+            }
+        }
+        let dc_max = if mandelbrot {
+            let mut d = Fx::ZERO;
+            shift.abs_into(&mut d);
+            d.add_assign(&half_diag);
+            d
+        } else {
+            Fx::ZERO
+        };
+        let settings = BlaSettings {
+            epsilon: opts.bla_epsilon,
+            dc_max,
+            mandelbrot,
+        };
+        let critical_orbits: Vec<ReferenceOrbit> = if with_refs && opts.critical_references {
+            critical
+                .par_iter()
+                .map(|p| {
+                    let s = Cx::new(Mpfr::from_f64(p.re, &bits), Mpfr::from_f64(p.im, &bits));
+                    orbit(&ref_c, &s)
+                })
+                .collect::<Result<_, _>>()?
+        } else {
+            Vec::new()
+        };
+        let refs: Vec<Reference> = main
+            .into_iter()
+            .chain(critical_orbits)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|orbit| {
+                let table = (opts.engine == Engine::Bla)
+                    .then(|| BlaTable::build(&spec.params, &orbit.fx, &settings));
+                Reference {
+                    start: orbit.f64[0].x,
+                    start_fx: orbit.fx[0].x,
+                    orbit,
+                    table,
+                }
+            })
+            .collect();
+        let stats = DeepStats {
+            bits,
+            nucleus_period: nucleus,
+            reference_steps: refs.iter().map(|r| r.orbit.len()).collect(),
+            ..DeepStats::default()
+        };
+        Ok(Prepared {
+            spec: spec.clone(),
+            opts,
+            bits,
+            mandelbrot,
+            c,
+            center,
+            z0,
+            step,
+            shift,
+            refs,
+            critical,
+            main_is_critical,
+            stats,
+        })
+    }
+
+    pub fn bits(&self) -> u32 {
+        self.bits
+    }
+
+    /// The offset of pixel `(row, col)` from the centre, `((col + ½ − W/2)·s, −(row + ½ − H/2)·s)`
+    /// with `s = 2r/H`: the pixel mapping of the `f64` engine, with one rounding in `Fx`.
+    pub fn offset(&self, row: u32, col: u32) -> Cx<Fx> {
+        let v = &self.spec.view;
+        let u = f64::from(col) + 0.5 - 0.5 * f64::from(v.width);
+        let w = -(f64::from(row) + 0.5 - 0.5 * f64::from(v.height));
+        let mut re = self.step;
+        re.mul_assign(&Fx::from(u));
+        let mut im = self.step;
+        im.mul_assign(&Fx::from(w));
+        Cx::new(re, im)
+    }
+
+    /// Renders the rows of `partial` not done yet (see [`crate::render_into`]).
+    pub fn render_into(&mut self, partial: &mut Partial, ctl: &RenderControl) -> Result<bool, ViewError> {
+        let totals = Totals::default();
+        let this = &*self;
+        let done = run_batches(&this.spec, partial, ctl, |rows| {
+            dispatch(this.spec.params.kind, Rows { p: this, rows, totals: &totals })
+        })?;
+        let s = &mut self.stats;
+        s.perturbation_steps += totals.steps.load(Ordering::Relaxed);
+        s.bla_steps += totals.bla_steps.load(Ordering::Relaxed);
+        s.bla_jumps += totals.bla_jumps.load(Ordering::Relaxed);
+        s.corrected_pixels += totals.corrected.load(Ordering::Relaxed);
+        s.mpfr_pixels += totals.mpfr.load(Ordering::Relaxed);
+        Ok(done)
+    }
+
+    pub fn stats(&self) -> &DeepStats {
+        &self.stats
+    }
+}
+
+/// Renders `spec` with a deep engine (validated against `memory_limit` bytes first).
+pub fn render_deep(
+    spec: &RenderSpec,
+    opts: DeepOptions,
+    memory_limit: u64,
+) -> Result<(Counts, DeepStats), DeepError> {
+    let mut prep = Prepared::new(spec, opts, memory_limit, None)?;
+    let mut partial = Partial::new_unchecked(spec);
+    prep.render_into(&mut partial, &RenderControl::default())?;
+    Ok((partial.into_counts(), prep.stats.clone()))
+}
+
+/// The critical points of `F` at `c` (Aberth in `f64`; multiple roots converge slowly, so the
+/// tolerance is loose and near-equal roots are merged), without the one that coincides with
+/// the main reference's start; and whether one did.
+fn critical_points(p: &SchemeParams, c: &ComplexDecimal, main: (f64, f64)) -> (Vec<Cx<f64>>, bool) {
+    let cp = CriticalPoints::new(p, c);
+    let roots = aberth::<f64, _>(&cp, cp.count(), &(), 1e-10, 2000)
+        .or_else(|_| aberth::<f64, _>(&cp, cp.count(), &(), 1e-5, 4000))
+        .unwrap_or_default();
+    let scale = |z: &Cx<f64>| norm(z).sqrt().max(1.0);
+    let mut out: Vec<Cx<f64>> = Vec::new();
+    let mut main_is_critical = false;
+    let main = Cx::new(main.0, main.1);
+    for z in roots.into_iter().filter(|z| z.is_finite()) {
+        let near = |a: &Cx<f64>, b: &Cx<f64>| {
+            let d = Cx::new(a.re - b.re, a.im - b.im);
+            norm(&d).sqrt() < 1e-6 * scale(a)
+        };
+        if near(&z, &main) {
+            main_is_critical = true;
+        } else if !out.iter().any(|o| near(o, &z)) {
+            out.push(z);
+        }
+    }
+    (out, main_is_critical)
+}
+
+#[derive(Default)]
+struct Totals {
+    steps: AtomicU64,
+    bla_steps: AtomicU64,
+    bla_jumps: AtomicU64,
+    corrected: AtomicU64,
+    mpfr: AtomicU64,
+}
+
+struct Rows<'a, 'b> {
+    p: &'a Prepared,
+    rows: Vec<Row<'b>>,
+    totals: &'a Totals,
+}
+
+impl WithScheme for Rows<'_, '_> {
+    type Output = u64;
+    fn run<S: Scheme>(self) -> u64 {
+        let (p, totals) = (self.p, self.totals);
+        self.rows
+            .into_par_iter()
+            .map(|(row, counts, smooth)| {
+                if p.opts.engine == Engine::Mpfr {
+                    mpfr_row::<S>(p, row as u32, counts, smooth)
+                } else {
+                    deep_row::<S>(p, row as u32, counts, smooth, totals)
+                }
+            })
+            .sum()
+    }
+}
+
+/// The number types the pixel loop runs in.
+trait Num: Real<Ctx = ()> + Copy {
+    const IS_F64: bool;
+    fn steps(o: &ReferenceOrbit) -> &[RefStep<Self>];
+    /// The references' starts and the critical points of the glitch test, in this type.
+    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Self>], &'a [Cx<Self>]);
+    fn of_fx(v: Fx) -> Self;
+    fn fx(self) -> Fx;
+    /// `|δ|² < r²` of a table entry.
+    fn within(nd: Self, b: &Bla) -> bool;
+    /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
+    #[inline(always)]
+    fn apply(b: &Bla, delta: &mut Cx<Self>, dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
+        let mut d = Cx::new(delta.re.fx(), delta.im.fx());
+        b.apply(&mut d, dc_fx);
+        let _ = dc;
+        *delta = Cx::new(Self::of_fx(d.re), Self::of_fx(d.im));
+    }
+}
+
+impl Num for f64 {
+    const IS_F64: bool = true;
+    #[inline(always)]
+    fn steps(o: &ReferenceOrbit) -> &[RefStep<f64>] {
+        &o.f64
+    }
+    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<f64>], &'a [Cx<f64>]) {
+        (&rc.starts_f64, &rc.crit_f64)
+    }
+    #[inline(always)]
+    fn of_fx(v: Fx) -> f64 {
+        v.to_f64()
+    }
+    #[inline(always)]
+    fn fx(self) -> Fx {
+        Fx::from(self)
+    }
+    #[inline(always)]
+    fn within(nd: f64, b: &Bla) -> bool {
+        nd < b.r2_f64
+    }
+    #[inline(always)]
+    fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>) {
+        match &b.ab_f64 {
+            Some((a, bb)) => {
+                let mut t = Cx::new(0.0, 0.0);
+                t.assign_mul(bb, dc);
+                let mut d = Cx::new(0.0, 0.0);
+                d.assign_mul(a, delta);
+                d.add_assign(&t);
+                *delta = d;
+            }
+            None => {
+                let mut d = Cx::new(Fx::from(delta.re), Fx::from(delta.im));
+                b.apply(&mut d, dc_fx);
+                *delta = Cx::new(d.re.to_f64(), d.im.to_f64());
+            }
+        }
+    }
+}
+
+impl Num for Fx {
+    const IS_F64: bool = false;
+    #[inline(always)]
+    fn steps(o: &ReferenceOrbit) -> &[RefStep<Fx>] {
+        &o.fx
+    }
+    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Fx>], &'a [Cx<Fx>]) {
+        (&rc.starts_fx, &rc.crit_fx)
+    }
+    #[inline(always)]
+    fn of_fx(v: Fx) -> Fx {
+        v
+    }
+    #[inline(always)]
+    fn fx(self) -> Fx {
+        self
+    }
+    #[inline(always)]
+    fn within(nd: Fx, b: &Bla) -> bool {
+        let mut r2 = b.r;
+        r2.mul_assign(&b.r);
+        nd < r2
+    }
+}
+
+/// Below this `|δ|²` (`|δ| ≈ 1e-145`) the `f64` loop's squared norms would underflow: the
+/// delta moves to `Fx`.
+const F64_LOW: f64 = 1e-290;
+/// Back to `f64` only above this (hysteresis, so an orbit near the limit does not flip-flop).
+const F64_HIGH: f64 = 1e-270;
+
+/// Where a pixel is: iteration, reference, index in it, and its delta when it changes type.
+struct Pixel {
+    k: u32,
+    j: usize,
+    m: usize,
+    delta: Cx<Fx>,
+    dc: Cx<Fx>,
+    dc_f64: Cx<f64>,
+    bail_sq: f64,
+    /// `|Δc|²` if it is too small for `f64` (then it must stay negligible against `δ`).
+    dc_tiny: Option<f64>,
+    corrected: bool,
+    steps: u64,
+    bla_steps: u64,
+    bla_jumps: u64,
+}
+
+impl Pixel {
+    /// May the delta live in `f64` at `|δ|² = nd`?
+    #[inline(always)]
+    fn f64_ok(&self, nd: f64, low: f64) -> bool {
+        (nd >= low || nd == 0.0) && self.dc_tiny.is_none_or(|t| nd > t && nd >= low)
+    }
+}
+
+enum Exit {
+    Escaped(u32, (f64, f64)),
+    MaxIter,
+    /// The delta left (or may re-enter) `f64`'s range: continue in the other type.
+    Switch,
+    /// A glitch no reference corrects: recompute the pixel in MPFR.
+    Glitch,
+    /// Ready for plain `f64` steps in a vector lane.
+    Handoff,
+}
+
+/// What every pixel of a row reads, in both number types.
+struct RowCtx<'a> {
+    p: &'a Prepared,
+    tau_sq: f64,
+    starts_f64: Vec<Cx<f64>>,
+    starts_fx: Vec<Cx<Fx>>,
+    crit_f64: Vec<Cx<f64>>,
+    crit_fx: Vec<Cx<Fx>>,
+}
+
+impl<'a> RowCtx<'a> {
+    fn new(p: &'a Prepared) -> Self {
+        RowCtx {
+            p,
+            tau_sq: p.opts.glitch_tolerance * p.opts.glitch_tolerance,
+            starts_f64: p.refs.iter().map(|r| r.start).collect(),
+            starts_fx: p.refs.iter().map(|r| r.start_fx).collect(),
+            crit_f64: p.critical.clone(),
+            crit_fx: p
+                .critical
+                .iter()
+                .map(|c| Cx::new(Fx::from(c.re), Fx::from(c.im)))
+                .collect(),
+        }
+    }
+}
+
+/// Runs the pixel in number type `R` until it escapes, ends or must change type.
+///
+/// The loop is arranged for the common step: one escape test, one rebase test per start, one
+/// BLA radius test at even indices (radii shrink with the level, so a failed level 1 means no
+/// jump), the step, one range test. Everything rarer happens in `rebase`.
+#[inline(always)]
+fn run<S: Scheme, R: Num>(
+    rc: &RowCtx,
+    bail_sq: f64,
+    dm_out: &mut DeltaMachine<R>,
+    px: &mut Pixel,
+    vector: bool,
+) -> Exit {
+    // Hand the pixel to a vector lane at the first plain step that BLA cannot skip.
+    let handoff = vector && R::IS_F64;
+    // A local copy whose address never escapes, so its registers can live in CPU registers.
+    let mut dm = dm_out.clone();
+    let dm = &mut dm;
+    let p = rc.p;
+    let max_iter = p.spec.max_iter;
+    let use_bla = p.opts.engine == Engine::Bla;
+    let bail = R::from_f64(bail_sq, &());
+    let tau = R::from_f64(rc.tau_sq, &());
+    let high = R::from_f64(F64_HIGH, &());
+    let (starts, crit) = R::points(rc);
+    let mut tmp = Cx::new(R::of_fx(px.delta.re), R::of_fx(px.delta.im));
+    dm.set_delta(&tmp);
+    let (mut k, mut m, mut j) = (px.k, px.m, px.j);
+    let mut orbit = R::steps(&p.refs[j].orbit);
+    let mut table = p.refs[j].table.as_ref().filter(|_| use_bla);
+    let (mut x, mut d) = (Cx::<R>::zero(&()), Cx::<R>::zero(&()));
+    let (mut nx, mut nd, mut t) = (R::zero(&()), R::zero(&()), R::zero(&()));
+    let exit = 'pixel: loop {
+        if k >= max_iter {
+            break Exit::MaxIter;
+        }
+        x.assign_add(&orbit[m].x, dm.delta());
+        x.norm_sqr_into(&mut nx);
+        if !(nx <= bail) {
+            break Exit::Escaped(k, x.to_f64());
+        }
+        dm.delta().norm_sqr_into(&mut nd);
+        d.assign_sub(&x, &starts[0]);
+        d.norm_sqr_into(&mut t);
+        let mut near = t < nd || m + 1 >= orbit.len();
+        for c in crit {
+            d.assign_sub(&x, c);
+            d.norm_sqr_into(&mut t);
+            near |= t < nd;
+        }
+        if near {
+            // Rebasing (and Pauldelbrot's test): the nearest start closer than the reference,
+            // or any if the reference has ended.
+            let ended = m + 1 >= orbit.len();
+            let mut lim = nd;
+            lim.mul_assign(&tau);
+            d.assign_sub(&x, &starts[0]);
+            d.norm_sqr_into(&mut t);
+            let mut best = (ended || t < nd).then_some((0, t));
+            let glitch_main = p.main_is_critical && t < lim;
+            let mut glitch_crit = false;
+            for (i, c) in crit.iter().enumerate() {
+                d.assign_sub(&x, c);
+                d.norm_sqr_into(&mut t);
+                glitch_crit |= t < lim;
+                if p.opts.critical_references
+                    && (ended || t < nd)
+                    && best.as_ref().is_none_or(|(_, b)| t < *b)
+                {
+                    best = Some((i + 1, t));
+                }
+            }
+            if glitch_crit && !p.opts.critical_references {
+                break 'pixel Exit::Glitch;
+            }
+            px.corrected |= glitch_crit || glitch_main && best.is_some();
+            if let Some((i, _)) = best {
+                tmp.assign_sub(&x, &starts[i]);
+                dm.set_delta(&tmp);
+                j = i;
+                m = 0;
+                orbit = R::steps(&p.refs[i].orbit);
+                table = p.refs[i].table.as_ref().filter(|_| use_bla);
+                dm.delta().norm_sqr_into(&mut nd);
+            }
+        }
+        let jump = if m & 1 == 0
+            && m > 0
+            && let Some(tab) = table
+        {
+            tab.lookup(m, orbit.len() - 1, |b| R::within(nd, b))
+                .filter(|b| k + b.len <= max_iter)
+        } else {
+            None
+        };
+        if handoff && jump.is_none() && (table.is_none() || m & 1 == 0 && m > 0) {
+            break Exit::Handoff;
+        }
+        if let Some(b) = jump {
+            tmp = *dm.delta();
+            R::apply(b, &mut tmp, dm.dc(), &px.dc);
+            dm.set_delta(&tmp);
+            m += b.len as usize;
+            k += b.len;
+            px.bla_steps += u64::from(b.len);
+            px.bla_jumps += 1;
+        } else {
+            dm.step::<S>(&orbit[m]);
+            m += 1;
+            k += 1;
+            px.steps += 1;
+        }
+        // Type change: f64 deltas that fall towards underflow go to Fx, Fx deltas that grew
+        // into f64's range come back.
+        dm.delta().norm_sqr_into(&mut nd);
+        let switch = if R::IS_F64 {
+            !px.f64_ok(nd.to_f64(), F64_LOW)
+        } else {
+            nd >= high && px.f64_ok(nd.to_f64(), F64_HIGH)
+        };
+        if switch {
+            break Exit::Switch;
+        }
+    };
+    (px.k, px.m, px.j) = (k, m, j);
+    let dl = dm.delta();
+    px.delta = Cx::new(dl.re.fx(), dl.im.fx());
+    exit
+}
+
+/// Runs a pixel in scalar code from its current state, through type changes, until it has a
+/// result or (with `vector`) is ready for plain `f64` steps in a lane (`Exit::Handoff`).
+fn drive<S: Scheme>(
+    rc: &RowCtx,
+    px: &mut Pixel,
+    d64: &mut DeltaMachine<f64>,
+    dfx: &mut DeltaMachine<Fx>,
+    vector: bool,
+) -> Exit {
+    loop {
+        let mut nd = Fx::ZERO;
+        px.delta.norm_sqr_into(&mut nd);
+        // (A tiny Fx delta converts to 0.0, which `f64_ok` would take for an exact zero.)
+        let in_f64 = if nd.is_zero() {
+            px.dc_tiny.is_none()
+        } else {
+            nd.to_f64() >= F64_LOW && px.f64_ok(nd.to_f64(), F64_LOW)
+        };
+        let e = if in_f64 {
+            run::<S, f64>(rc, px.bail_sq, d64, px, vector)
+        } else {
+            run::<S, Fx>(rc, px.bail_sq, dfx, px, false)
+        };
+        if !matches!(e, Exit::Switch) {
+            return e;
+        }
+    }
+}
+
+/// A pixel's starting state.
+fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixel {
+    let off = p.offset(row, col);
+    let (delta, dc) = if p.mandelbrot {
+        let mut dc = off;
+        dc.sub_assign(&p.shift);
+        (Cx::new(Fx::ZERO, Fx::ZERO), dc)
+    } else {
+        (off, Cx::new(Fx::ZERO, Fx::ZERO))
+    };
+    set_pixel_c(p, m64, row, col);
+    let mut ndc = Fx::ZERO;
+    dc.norm_sqr_into(&mut ndc);
+    let dc_tiny = (!ndc.is_zero() && ndc.to_f64() < F64_LOW).then(|| {
+        let mut t = ndc;
+        t.mul_assign(&Fx::from(2f64.powi(120)));
+        t.to_f64()
+    });
+    Pixel {
+        k: 0,
+        j: 0,
+        m: 0,
+        delta,
+        dc,
+        // A Δc too small for f64 is negligible against every f64 delta (`f64_ok`).
+        dc_f64: if dc_tiny.is_some() {
+            Cx::new(0.0, 0.0)
+        } else {
+            Cx::new(dc.re.to_f64(), dc.im.to_f64())
+        },
+        dc_tiny,
+        bail_sq: *m64.bailout_sq(),
+        corrected: false,
+        steps: 0,
+        bla_steps: 0,
+        bla_jumps: 0,
+    }
+}
+
+/// The pixel's own `c` in `f64` on `m64`: its escape radius and the colour's extra steps.
+fn set_pixel_c(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) {
+    if p.mandelbrot {
+        let (cf, off) = (p.c.to_f64(), p.offset(row, col).to_f64());
+        m64.set_c(&Cx::new(cf.0 + off.0, cf.1 + off.1));
+    }
+}
+
+/// Count and smooth value of a finished pixel (recomputed in MPFR after a glitch).
+fn finish<S: Scheme>(
+    p: &Prepared,
+    m64: &mut Machine<f64>,
+    row: u32,
+    col: u32,
+    px: &Pixel,
+    e: Exit,
+    t: &Totals,
+) -> (u32, f32, u64) {
+    let ln_d = (step_degree(&p.spec.params) as f64).ln();
+    t.steps.fetch_add(px.steps, Ordering::Relaxed);
+    t.bla_steps.fetch_add(px.bla_steps, Ordering::Relaxed);
+    t.bla_jumps.fetch_add(px.bla_jumps, Ordering::Relaxed);
+    if px.corrected {
+        t.corrected.fetch_add(1, Ordering::Relaxed);
+    }
+    set_pixel_c(p, m64, row, col);
+    match e {
+        Exit::Escaped(k, x) => (k, smooth_value::<S>(m64, k, x, ln_d), px.steps),
+        Exit::MaxIter => (p.spec.max_iter, f32::NAN, px.steps),
+        _ => {
+            t.mpfr.fetch_add(1, Ordering::Relaxed);
+            let (k, x, s) = mpfr_pixel::<S>(p, row, col);
+            let sv = x.map_or(f32::NAN, |x| smooth_value::<S>(m64, k, x, ln_d));
+            (k, sv, px.steps + s)
+        }
+    }
+}
+
+fn deep_row<S: Scheme>(
+    p: &Prepared,
+    row: u32,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+    totals: &Totals,
+) -> u64 {
+    match crate::engine::KernelChoice::select(crate::Isa::Auto) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `select` returns it only when the CPU supports AVX-512F.
+        crate::engine::KernelChoice::Avx512 => unsafe {
+            deep_row_avx512::<S>(p, row, counts, smooth, totals)
+        },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `select` returns it only when the CPU supports AVX2.
+        crate::engine::KernelChoice::Avx2 => unsafe {
+            deep_row_avx2::<S>(p, row, counts, smooth, totals)
+        },
+        crate::engine::KernelChoice::Portable => {
+            deep_row_lanes::<S, crate::lanes::Lanes<4>>(p, row, counts, smooth, totals)
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn deep_row_avx512<S: Scheme>(
+    p: &Prepared,
+    row: u32,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+    totals: &Totals,
+) -> u64 {
+    deep_row_lanes::<S, crate::lanes::x86::F64x8>(p, row, counts, smooth, totals)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn deep_row_avx2<S: Scheme>(
+    p: &Prepared,
+    row: u32,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+    totals: &Totals,
+) -> u64 {
+    deep_row_lanes::<S, crate::lanes::x86::F64x4>(p, row, counts, smooth, totals)
+}
+
+/// A pixel in a vector lane, with its scalar machines for the events.
+struct Slot {
+    px: Pixel,
+    col: u32,
+    d64: DeltaMachine<f64>,
+    dfx: DeltaMachine<Fx>,
+}
+
+/// `v` with lane `i` replaced by `x`.
+#[inline(always)]
+fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
+    L::from_fn(|k| if k == i { x } else { v.lane(k) })
+}
+
+/// One row: each pixel starts (and returns after every event) in scalar code, which does the
+/// BLA jumps, rebasing, glitch handling and `Fx` stretches; the plain `f64` steps in between run
+/// `L::LANES` pixels at a time, each at its own reference and index (the reference values are
+/// gathered per lane). A lane whose pixel finishes takes the row's next pixel. Every lane
+/// computes the same `f64` operations as the scalar machine, so the counts do not depend on
+/// which lane or thread a pixel lands in.
+#[inline(always)]
+fn deep_row_lanes<S: Scheme, L: Simd>(
+    p: &Prepared,
+    row: u32,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+    totals: &Totals,
+) -> u64 {
+    const { assert!(L::LANES <= 8, "at most 8 lanes") };
+    let spec = &p.spec;
+    let cf = p.c.to_f64();
+    let mut m64 = Machine::<f64>::new(&spec.params, &Cx::new(cf.0, cf.1), &());
+    let bail = spec.bailout.as_ref().map(|b| f64::from_decimal(b, &()));
+    m64.set_user_bailout(bail.as_ref());
+    let zero = Cx::<f64>::zero(&());
+    let dm64 = DeltaMachine::<f64>::new(&spec.params, &zero, &());
+    let dmfx = DeltaMachine::<Fx>::new(&spec.params, &Cx::zero(&()), &());
+    let rc = RowCtx::new(p);
+    let t = Totals::default();
+    let mut steps = 0u64;
+    let width = counts.len() as u32;
+    let vector = p.opts.engine != Engine::Mpfr;
+    let max_iter = spec.max_iter;
+    let (ns, lanes) = (S::STAGES, L::LANES);
+    let splat = |v: f64| L::from_f64(v, &());
+    let s0 = rc.starts_f64[0];
+    let s0v = Cx::new(splat(s0.re), splat(s0.im));
+    let critv: Vec<Cx<L>> = rc
+        .crit_f64
+        .iter()
+        .map(|c| Cx::new(splat(c.re), splat(c.im)))
+        .collect();
+    let low = splat(F64_LOW);
+    let idle: &[RefStep<f64>] = &p.refs[0].orbit.f64[..1];
+    let mut write = |col: u32, r: (u32, f32, u64)| {
+        counts[col as usize] = r.0;
+        smooth[col as usize] = r.1;
+        steps += r.2;
+    };
+
+    let mut next = 0u32;
+    let mut slots: [Option<Slot>; 8] = Default::default();
+    let mut vm = DeltaMachine::<L>::new(&spec.params, &Cx::zero(&()), &());
+    let mut delta = Cx::new(splat(0.0), splat(0.0));
+    let mut dc = delta;
+    let mut bail_v = splat(f64::MAX);
+    let mut active = 0u64;
+    // Per lane: index, reference, steps left before a reference end or max_iter.
+    let mut ms = [0usize; 8];
+    let mut orbits: [&[RefStep<f64>]; 8] = [idle; 8];
+    let mut left = [usize::MAX; 8];
+    // Lanes whose pixel must go (back) to scalar code: all, at first.
+    let mut pending: u64 = (1u64 << lanes) - 1;
+    loop {
+        for i in 0..lanes {
+            if pending >> i & 1 == 0 {
+                continue;
+            }
+            // The lane's pixel (if any) continues in scalar code; an empty lane takes the
+            // next pixel. Either way until a pixel is ready for plain steps.
+            let mut placed = false;
+            loop {
+                let mut slot = match slots[i].take() {
+                    Some(mut s) => {
+                        s.px.delta = Cx::new(Fx::from(delta.re.lane(i)), Fx::from(delta.im.lane(i)));
+                        s
+                    }
+                    None if next < width => {
+                        let col = next;
+                        next += 1;
+                        let px = start_pixel(p, &mut m64, row, col);
+                        let mut d64 = dm64.clone();
+                        d64.set_dc(&px.dc_f64);
+                        let mut dfx = dmfx.clone();
+                        dfx.set_dc(&px.dc);
+                        Slot { px, col, d64, dfx }
+                    }
+                    None => break,
+                };
+                let e = drive::<S>(&rc, &mut slot.px, &mut slot.d64, &mut slot.dfx, vector);
+                if matches!(e, Exit::Handoff) {
+                    let px = &slot.px;
+                    delta = Cx::new(
+                        with_lane(delta.re, i, px.delta.re.to_f64()),
+                        with_lane(delta.im, i, px.delta.im.to_f64()),
+                    );
+                    dc = Cx::new(
+                        with_lane(dc.re, i, px.dc_f64.re),
+                        with_lane(dc.im, i, px.dc_f64.im),
+                    );
+                    bail_v = with_lane(bail_v, i, px.bail_sq);
+                    ms[i] = px.m;
+                    orbits[i] = &p.refs[px.j].orbit.f64;
+                    left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
+                    slots[i] = Some(slot);
+                    placed = true;
+                    break;
+                }
+                let col = slot.col;
+                write(col, finish::<S>(p, &mut m64, row, col, &slot.px, e, &t));
+            }
+            if placed {
+                active |= 1 << i;
+            } else {
+                active &= !(1 << i);
+                delta = Cx::new(with_lane(delta.re, i, 0.0), with_lane(delta.im, i, 0.0));
+                bail_v = with_lane(bail_v, i, f64::MAX);
+                ms[i] = 0;
+                orbits[i] = idle;
+                left[i] = usize::MAX;
+            }
+        }
+        if active == 0 {
+            break;
+        }
+        // Plain steps until some lane reaches a limit (known in advance) or raises an event.
+        let run_len = (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+        vm.set_delta(&delta);
+        vm.set_dc(&dc);
+        let mut done = 0usize;
+        let mut x = Cx::new(splat(0.0), splat(0.0));
+        let (mut nx, mut nd, mut tt) = (splat(0.0), splat(0.0), splat(0.0));
+        let mut d = x;
+        let mut rs = RefStep { x, stages: [x, x] };
+        let mut flagged = 0u64;
+        while done < run_len {
+            let at = |i: usize| &orbits[i][if orbits[i].len() > 1 { ms[i] + done } else { 0 }];
+            rs.x = Cx::new(L::from_fn(|i| at(i).x.re), L::from_fn(|i| at(i).x.im));
+            x.assign_add(&rs.x, vm.delta());
+            x.norm_sqr_into(&mut nx);
+            let mut event = nx.nle_mask(&bail_v);
+            vm.delta().norm_sqr_into(&mut nd);
+            d.assign_sub(&x, &s0v);
+            d.norm_sqr_into(&mut tt);
+            event |= tt.lt_mask(&nd);
+            for c in &critv {
+                d.assign_sub(&x, c);
+                d.norm_sqr_into(&mut tt);
+                event |= tt.lt_mask(&nd);
+            }
+            if event & active != 0 {
+                flagged = event & active;
+                break;
+            }
+            for st in 0..ns {
+                rs.stages[st] = Cx::new(
+                    L::from_fn(|i| at(i).stages[st].re),
+                    L::from_fn(|i| at(i).stages[st].im),
+                );
+            }
+            vm.step::<S>(&rs);
+            done += 1;
+            vm.delta().norm_sqr_into(&mut nd);
+            let below = nd.lt_mask(&low) & active;
+            if below != 0 {
+                flagged = below;
+                break;
+            }
+        }
+        delta = *vm.delta();
+        pending = flagged;
+        for i in 0..lanes {
+            if active >> i & 1 == 0 {
+                continue;
+            }
+            let slot = slots[i].as_mut().expect("active lane");
+            slot.px.m += done;
+            slot.px.k += done as u32;
+            slot.px.steps += done as u64;
+            ms[i] += done;
+            left[i] -= done;
+            if left[i] == 0 {
+                pending |= 1 << i;
+            }
+        }
+    }
+    for (a, b) in [
+        (&totals.steps, &t.steps),
+        (&totals.bla_steps, &t.bla_steps),
+        (&totals.bla_jumps, &t.bla_jumps),
+        (&totals.corrected, &t.corrected),
+        (&totals.mpfr, &t.mpfr),
+    ] {
+        a.fetch_add(b.load(Ordering::Relaxed), Ordering::Relaxed);
+    }
+    steps
+}
+
+/// One pixel directly in MPFR at the references' precision: `(count, x at escape, steps)`.
+fn mpfr_pixel<S: Scheme>(p: &Prepared, row: u32, col: u32) -> (u32, Option<(f64, f64)>, u64) {
+    let bits = p.bits;
+    let off = p.offset(row, col);
+    let off = Cx::new(from_fx(off.re, bits), from_fx(off.im, bits));
+    let mut m = Machine::<Mpfr>::new(&p.spec.params, &p.c, &bits);
+    m.set_user_bailout(
+        p.spec
+            .bailout
+            .as_ref()
+            .map(|b| Mpfr::from_decimal(b, &bits))
+            .as_ref(),
+    );
+    if p.mandelbrot {
+        let mut c = p.c.clone();
+        c.add_assign(&off);
+        m.set_c(&c);
+        m.set_x(&p.z0);
+    } else {
+        let mut x = p.center.clone();
+        x.add_assign(&off);
+        m.set_x(&x);
+    }
+    for k in 0..p.spec.max_iter {
+        if m.escaped() {
+            return (k, Some(m.x().to_f64()), u64::from(k));
+        }
+        m.step::<S>();
+    }
+    (p.spec.max_iter, None, u64::from(p.spec.max_iter))
+}
+
+fn mpfr_row<S: Scheme>(p: &Prepared, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
+    let spec = &p.spec;
+    let cf = p.c.to_f64();
+    let mut m64 = Machine::<f64>::new(&spec.params, &Cx::new(cf.0, cf.1), &());
+    let bail = spec.bailout.as_ref().map(|b| f64::from_decimal(b, &()));
+    m64.set_user_bailout(bail.as_ref());
+    let ln_d = (step_degree(&spec.params) as f64).ln();
+    let mut steps = 0;
+    for (col, (count, sm)) in counts.iter_mut().zip(smooth.iter_mut()).enumerate() {
+        let (k, x, s) = mpfr_pixel::<S>(p, row, col as u32);
+        steps += s;
+        if p.mandelbrot {
+            let off = p.offset(row, col as u32).to_f64();
+            m64.set_c(&Cx::new(cf.0 + off.0, cf.1 + off.1));
+        }
+        *count = k;
+        *sm = x.map_or(f32::NAN, |x| smooth_value::<S>(&mut m64, k, x, ln_d));
+    }
+    steps
+}
