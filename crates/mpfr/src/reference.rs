@@ -75,6 +75,20 @@ pub fn reference_orbit(
     bailout: Option<&Decimal>,
     cancel: Option<&AtomicBool>,
 ) -> Option<ReferenceOrbit> {
+    reference_orbit_until(params, c, x0, max_steps, bailout, cancel, &mut |_, _| false)
+}
+
+/// [`reference_orbit`] that also stops after the step for which `stop(step k, X_{k+1})` is
+/// true (a period detector watching the orbit as it is computed).
+pub fn reference_orbit_until(
+    params: &SchemeParams,
+    c: &Cx<Mpfr>,
+    x0: &Cx<Mpfr>,
+    max_steps: u32,
+    bailout: Option<&Decimal>,
+    cancel: Option<&AtomicBool>,
+    stop: &mut dyn FnMut(&RefStep<Fx>, &Cx<Fx>) -> bool,
+) -> Option<ReferenceOrbit> {
     let bits = c.re.0.prec();
     let mut m = Machine::<Mpfr>::new(params, c, &bits);
     m.set_user_bailout(
@@ -89,11 +103,15 @@ pub fn reference_orbit(
     let cap = (max_steps as usize + 1).min(1 << 20);
     let (mut f, mut x) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
     let mut escaped = false;
+    let mut stopped = false;
     for k in 0..=max_steps {
         let xk = m.x().clone();
         let (xf, xx) = (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(&xk));
-        if k == max_steps || m.escaped() {
-            escaped = k < max_steps || m.escaped();
+        if k > 0 {
+            stopped = stop(x.last().expect("k > 0"), &xx);
+        }
+        if k == max_steps || stopped || m.escaped() {
+            escaped = !stopped && (k < max_steps || m.escaped());
             f.push(RefStep {
                 x: xf,
                 stages: [zero_f, zero_f],

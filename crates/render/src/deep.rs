@@ -23,12 +23,16 @@ use crate::lanes::Simd;
 use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
-use jungck_core::perturb::{Bla, BlaSettings, BlaTable, DeltaMachine, RefStep, find_nucleus};
+use jungck_core::perturb::{
+    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, nucleus_offset,
+};
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
 use jungck_core::scheme::{Machine, Scheme, WithScheme, dispatch, step_degree};
 use jungck_core::{Fx, SchemeParams};
-use jungck_mpfr::reference::{ReferenceOrbit, from_fx, reference_orbit, to_fx, view_bits};
+use jungck_mpfr::reference::{
+    ReferenceOrbit, from_fx, reference_orbit, reference_orbit_until, to_fx, view_bits,
+};
 use jungck_mpfr::{MAX_PRECISION, Mpfr};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -174,6 +178,9 @@ pub enum DeepError {
 struct Reference {
     orbit: ReferenceOrbit,
     table: Option<BlaTable>,
+    /// `r²` of the level-1 entry at each even index (0 elsewhere, and without a table): the
+    /// vector lanes test it to hand a pixel back to scalar code when a jump is possible.
+    r2_level1: Vec<f64>,
     start: Cx<f64>,
     start_fx: Cx<Fx>,
 }
@@ -282,28 +289,67 @@ impl Prepared {
             reference_orbit(&spec.params, c, s, spec.max_iter, spec.bailout.as_ref(), cancel)
                 .ok_or(DeepError::Cancelled)
         };
-        let (mut main, mut ref_c, mut shift, mut nucleus) = (None, c.clone(), Cx::new(Fx::ZERO, Fx::ZERO), None);
-        if with_refs {
-            let centre = orbit(&c, main_start)?;
-            // A centre that escapes before max_iter makes a short reference, and every pixel
-            // that lives longer must rebase and run without BLA past its end. The nucleus of
-            // the minibrot the view is about never escapes: use it when it is near and longer.
-            if mandelbrot && centre.len() < spec.max_iter as usize {
-                if let Some(nu) = find_nucleus(&spec.params, &centre.fx, half_diag) {
-                    let mut cn = c.clone();
-                    cn.add_assign(&Cx::new(from_fx(nu.u.re, bits), from_fx(nu.u.im, bits)));
-                    let o = orbit(&cn, main_start)?;
-                    if o.len() > centre.len() {
-                        main = Some(o);
-                        ref_c = cn;
-                        shift = nu.u;
-                        nucleus = Some(nu.period);
+        let main_start_ref = main_start;
+        let orbit_len = |c: &Cx<Mpfr>, len: u32| {
+            reference_orbit(&spec.params, c, main_start_ref, len, spec.bailout.as_ref(), cancel)
+                .ok_or(DeepError::Cancelled)
+        };
+        let (mut main, mut ref_c, mut shift, mut nucleus) =
+            (None, c.clone(), Cx::new(Fx::ZERO, Fx::ZERO), None);
+        if with_refs && mandelbrot {
+            // A centre that escapes before max_iter makes a short reference: every pixel that
+            // lives longer must rebase and run without BLA past its end. The nucleus of the
+            // minibrot the view is about never escapes. Its period shows while the centre's
+            // orbit is computed (the ball method), Newton by perturbation finds it, and each
+            // round from the corrected point's own orbit adds ~50 bits.
+            let mut det = PeriodDetector::new(&spec.params, half_diag);
+            let centre = reference_orbit_until(
+                &spec.params,
+                &c,
+                main_start,
+                spec.max_iter,
+                spec.bailout.as_ref(),
+                cancel,
+                &mut |st, next| det.push(st, next),
+            )
+            .ok_or(DeepError::Cancelled)?;
+            let period = (!centre.escaped && centre.len() < spec.max_iter as usize)
+                .then_some(centre.len() as u32);
+            let mut found = None;
+            if let Some(period) = period {
+                let (mut cn, mut part, mut total) = (c.clone(), centre.fx.clone(), Cx::new(Fx::ZERO, Fx::ZERO));
+                let mut rho = half_diag;
+                let mut goal = half_diag;
+                goal.mul_assign(&Fx::from(2f64.powi(-140)));
+                for round in 0..4 {
+                    let Some(u) = nucleus_offset(&spec.params, &part, period, rho) else {
+                        break;
+                    };
+                    cn.add_assign(&Cx::new(from_fx(u.re, bits), from_fx(u.im, bits)));
+                    total.add_assign(&u);
+                    let mut un = Fx::ZERO;
+                    u.abs_into(&mut un);
+                    found = Some((cn.clone(), total));
+                    if un <= goal || round == 3 {
+                        break;
                     }
+                    rho = un;
+                    rho.mul_assign(&Fx::from(4.0));
+                    part = orbit_len(&cn, period)?.fx;
                 }
             }
-            if main.is_none() {
+            if let Some((cn, u)) = found {
+                main = Some(orbit(&cn, main_start)?);
+                ref_c = cn;
+                shift = u;
+                nucleus = period;
+            } else if centre.escaped || centre.len() == spec.max_iter as usize {
                 main = Some(centre);
+            } else {
+                main = Some(orbit(&c, main_start)?);
             }
+        } else if with_refs {
+            main = Some(orbit(&c, main_start)?);
         }
         let dc_max = if mandelbrot {
             let mut d = Fx::ZERO;
@@ -337,7 +383,18 @@ impl Prepared {
             .map(|orbit| {
                 let table = (opts.engine == Engine::Bla)
                     .then(|| BlaTable::build(&spec.params, &orbit.fx, &settings));
+                let end = orbit.len();
+                let j = VECTOR_JUMP_LEVEL;
+                let r2_level1 = (0..orbit.f64.len())
+                    .map(|m| match &table {
+                        Some(t) if m > 0 && m % (1 << j) == 0 && m + (1 << j) <= end && t.levels.len() > j => {
+                            t.levels[j][m >> j].r2_f64
+                        }
+                        _ => 0.0,
+                    })
+                    .collect();
                 Reference {
+                    r2_level1,
                     start: orbit.f64[0].x,
                     start_fx: orbit.fx[0].x,
                     orbit,
@@ -442,6 +499,16 @@ fn critical_points(p: &SchemeParams, c: &ComplexDecimal, main: (f64, f64)) -> (V
         }
     }
     (out, main_is_critical)
+}
+
+/// Per-row tallies, added to the shared [`Totals`] once per row.
+#[derive(Default)]
+struct Tally {
+    steps: u64,
+    bla_steps: u64,
+    bla_jumps: u64,
+    corrected: u64,
+    mpfr: u64,
 }
 
 #[derive(Default)]
@@ -845,21 +912,19 @@ fn finish<S: Scheme>(
     col: u32,
     px: &Pixel,
     e: Exit,
-    t: &Totals,
+    t: &mut Tally,
 ) -> (u32, f32, u64) {
     let ln_d = (step_degree(&p.spec.params) as f64).ln();
-    t.steps.fetch_add(px.steps, Ordering::Relaxed);
-    t.bla_steps.fetch_add(px.bla_steps, Ordering::Relaxed);
-    t.bla_jumps.fetch_add(px.bla_jumps, Ordering::Relaxed);
-    if px.corrected {
-        t.corrected.fetch_add(1, Ordering::Relaxed);
-    }
+    t.steps += px.steps;
+    t.bla_steps += px.bla_steps;
+    t.bla_jumps += px.bla_jumps;
+    t.corrected += u64::from(px.corrected);
     set_pixel_c(p, m64, row, col);
     match e {
         Exit::Escaped(k, x) => (k, smooth_value::<S>(m64, k, x, ln_d), px.steps),
         Exit::MaxIter => (p.spec.max_iter, f32::NAN, px.steps),
         _ => {
-            t.mpfr.fetch_add(1, Ordering::Relaxed);
+            t.mpfr += 1;
             let (k, x, s) = mpfr_pixel::<S>(p, row, col);
             let sv = x.map_or(f32::NAN, |x| smooth_value::<S>(m64, k, x, ln_d));
             (k, sv, px.steps + s)
@@ -915,6 +980,10 @@ fn deep_row_avx2<S: Scheme>(
     deep_row_lanes::<S, crate::lanes::x86::F64x4>(p, row, counts, smooth, totals)
 }
 
+/// Vector lanes hand a pixel to scalar code for BLA only where a jump of at least
+/// `2^VECTOR_JUMP_LEVEL` steps is valid; shorter jumps save less than the hand-over costs.
+const VECTOR_JUMP_LEVEL: usize = 4;
+
 /// A pixel in a vector lane, with its scalar machines for the events.
 struct Slot {
     px: Pixel,
@@ -953,7 +1022,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let dm64 = DeltaMachine::<f64>::new(&spec.params, &zero, &());
     let dmfx = DeltaMachine::<Fx>::new(&spec.params, &Cx::zero(&()), &());
     let rc = RowCtx::new(p);
-    let t = Totals::default();
+    let mut t = Tally::default();
     let mut steps = 0u64;
     let width = counts.len() as u32;
     let vector = p.opts.engine != Engine::Mpfr;
@@ -968,7 +1037,13 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         .map(|c| Cx::new(splat(c.re), splat(c.im)))
         .collect();
     let low = splat(F64_LOW);
-    let idle: &[RefStep<f64>] = &p.refs[0].orbit.f64[..1];
+    // Idle lanes read the longest reference from index 0 (no branch in the gather).
+    let idle: &[RefStep<f64>] = p
+        .refs
+        .iter()
+        .map(|r| r.orbit.f64.as_slice())
+        .max_by_key(|o| o.len())
+        .expect("a reference");
     let mut write = |col: u32, r: (u32, f32, u64)| {
         counts[col as usize] = r.0;
         smooth[col as usize] = r.1;
@@ -983,8 +1058,15 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let mut bail_v = splat(f64::MAX);
     let mut active = 0u64;
     // Per lane: index, reference, steps left before a reference end or max_iter.
+    let idle_r2: &[f64] = &p
+        .refs
+        .iter()
+        .max_by_key(|r| r.orbit.f64.len())
+        .expect("a reference")
+        .r2_level1;
     let mut ms = [0usize; 8];
     let mut orbits: [&[RefStep<f64>]; 8] = [idle; 8];
+    let mut r2s: [&[f64]; 8] = [idle_r2; 8];
     let mut left = [usize::MAX; 8];
     // Lanes whose pixel must go (back) to scalar code: all, at first.
     let mut pending: u64 = (1u64 << lanes) - 1;
@@ -1028,13 +1110,14 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     bail_v = with_lane(bail_v, i, px.bail_sq);
                     ms[i] = px.m;
                     orbits[i] = &p.refs[px.j].orbit.f64;
+                    r2s[i] = &p.refs[px.j].r2_level1;
                     left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
                     slots[i] = Some(slot);
                     placed = true;
                     break;
                 }
                 let col = slot.col;
-                write(col, finish::<S>(p, &mut m64, row, col, &slot.px, e, &t));
+                write(col, finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t));
             }
             if placed {
                 active |= 1 << i;
@@ -1044,6 +1127,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 bail_v = with_lane(bail_v, i, f64::MAX);
                 ms[i] = 0;
                 orbits[i] = idle;
+                r2s[i] = idle_r2;
                 left[i] = usize::MAX;
             }
         }
@@ -1060,13 +1144,17 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         let mut d = x;
         let mut rs = RefStep { x, stages: [x, x] };
         let mut flagged = 0u64;
+        let cur: [&[RefStep<f64>]; 8] = std::array::from_fn(|i| &orbits[i][ms[i]..]);
+        let cur_r2: [&[f64]; 8] = std::array::from_fn(|i| &r2s[i][ms[i]..]);
         while done < run_len {
-            let at = |i: usize| &orbits[i][if orbits[i].len() > 1 { ms[i] + done } else { 0 }];
+            let at = |i: usize| &cur[i][done];
             rs.x = Cx::new(L::from_fn(|i| at(i).x.re), L::from_fn(|i| at(i).x.im));
             x.assign_add(&rs.x, vm.delta());
             x.norm_sqr_into(&mut nx);
             let mut event = nx.nle_mask(&bail_v);
             vm.delta().norm_sqr_into(&mut nd);
+            // A BLA jump is possible here: scalar code takes it.
+            event |= nd.lt_mask(&L::from_fn(|i| cur_r2[i][done]));
             d.assign_sub(&x, &s0v);
             d.norm_sqr_into(&mut tt);
             event |= tt.lt_mask(&nd);
@@ -1112,13 +1200,13 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         }
     }
     for (a, b) in [
-        (&totals.steps, &t.steps),
-        (&totals.bla_steps, &t.bla_steps),
-        (&totals.bla_jumps, &t.bla_jumps),
-        (&totals.corrected, &t.corrected),
-        (&totals.mpfr, &t.mpfr),
+        (&totals.steps, t.steps),
+        (&totals.bla_steps, t.bla_steps),
+        (&totals.bla_jumps, t.bla_jumps),
+        (&totals.corrected, t.corrected),
+        (&totals.mpfr, t.mpfr),
     ] {
-        a.fetch_add(b.load(Ordering::Relaxed), Ordering::Relaxed);
+        a.fetch_add(b, Ordering::Relaxed);
     }
     steps
 }
