@@ -10,11 +10,11 @@ use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::{SchemeKind, SchemeParams};
 use jungck_render::checkpoint;
 use jungck_render::colour::{Colouring, Palette, Scale, colourize};
+use jungck_render::deep::Prepared;
 use jungck_render::frame::auto_frame;
 use jungck_render::npy::npy_u32;
 use jungck_render::pngmeta::{PARAMS_KEY, encode_png_with_text, read_png_text};
 use jungck_render::view::{MAX_SIDE, default_memory_limit};
-use jungck_render::deep::Prepared;
 use jungck_render::{
     DeepOptions, Engine, EngineOptions, Partial, Plane, RenderControl, RenderSpec, View, render,
     render_into,
@@ -117,7 +117,7 @@ pub struct RunArgs {
 
 fn parse_epsilon(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
-        Ok(v) if v > 0.0 && v < 1.0 && v >= 1e-300 => Ok(v),
+        Ok(v) if v > 0.0 && (1e-300..1.0).contains(&v) => Ok(v),
         _ => Err("must be a number with 1e-300 <= epsilon < 1, e.g. 1e-12".into()),
     }
 }
@@ -439,7 +439,9 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         let opts = DeepOptions {
             engine,
             precision: run.precision,
-            bla_epsilon: run.bla_epsilon.unwrap_or(DeepOptions::default().bla_epsilon),
+            bla_epsilon: run
+                .bla_epsilon
+                .unwrap_or(DeepOptions::default().bla_epsilon),
             ..DeepOptions::default()
         };
         if run.verbose {

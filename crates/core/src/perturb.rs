@@ -56,7 +56,7 @@ impl<R: Real> Weights<R> {
 
 /// Index of a stage register in [`RefStep`] (`X` is separate).
 #[inline(always)]
-fn ref_of<'a, R>(r: &'a RefStep<R>, src: Reg) -> &'a Cx<R> {
+fn ref_of<R>(r: &RefStep<R>, src: Reg) -> &Cx<R> {
     match src {
         Reg::X => &r.x,
         Reg::Y => &r.stages[0],
@@ -251,7 +251,12 @@ impl Bla {
             q.div_assign(&a1);
             q
         };
-        Bla::new(a, b, if r2 < self.r { r2 } else { self.r }, self.len + next.len)
+        Bla::new(
+            a,
+            b,
+            if r2 < self.r { r2 } else { self.r },
+            self.len + next.len,
+        )
     }
 
     /// An entry with its `f64` copies filled in.
@@ -580,7 +585,15 @@ pub fn nucleus_offset(
     let mut tol = rho;
     tol.mul_assign(&Fx::from(2f64.powi(-48)));
     for _ in 0..64 {
-        let (g, d) = dispatch(params.kind, Orbit { params, refs, u, len });
+        let (g, d) = dispatch(
+            params.kind,
+            Orbit {
+                params,
+                refs,
+                u,
+                len,
+            },
+        );
         if d.re.is_zero() && d.im.is_zero() {
             return None;
         }
@@ -619,9 +632,9 @@ mod tests {
         m.set_x(&Cx::new(x0.0, x0.1));
         let mut out = Vec::new();
         for _ in 0..len {
-            let x = m.x().clone();
+            let x = *m.x();
             m.steps(p.kind, 1);
-            let st = [m.stage(0).clone(), m.stage(1).clone()];
+            let st = [*m.stage(0), *m.stage(1)];
             out.push(RefStep { x, stages: st });
         }
         out
@@ -684,7 +697,12 @@ mod tests {
             mf.set_delta(&Cx::new(d0.0 * 1e-9, d0.1 * 1e-9));
             let mut mx = DeltaMachine::new(&p, &Cx::new(tiny(dc.0), tiny(dc.1)), &());
             mx.set_delta(&Cx::new(tiny(d0.0), tiny(d0.1)));
-            struct Both<'a>(&'a mut DeltaMachine<f64>, &'a mut DeltaMachine<Fx>, &'a [RefStep<f64>], &'a [RefStep<Fx>]);
+            struct Both<'a>(
+                &'a mut DeltaMachine<f64>,
+                &'a mut DeltaMachine<Fx>,
+                &'a [RefStep<f64>],
+                &'a [RefStep<Fx>],
+            );
             impl WithScheme for Both<'_> {
                 type Output = ();
                 fn run<S: Scheme>(self) {
@@ -718,7 +736,7 @@ mod tests {
                 .iter()
                 .map(|r| RefStep {
                     x: Cx::new(Fx::from(r.x.re), Fx::from(r.x.im)),
-                    stages: r.stages.clone().map(|s| Cx::new(Fx::from(s.re), Fx::from(s.im))),
+                    stages: r.stages.map(|s| Cx::new(Fx::from(s.re), Fx::from(s.im))),
                 })
                 .collect();
             let set = BlaSettings {

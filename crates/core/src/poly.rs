@@ -377,7 +377,10 @@ mod tests {
         for z in &roots {
             let mut p = Cx::zero(&());
             p.assign_powi(z, 2, &mut Scratch::new(&()));
-            assert!((p.re + 1.0 / 3.0).abs() < 1e-12 && p.im.abs() < 1e-12, "{z:?}");
+            assert!(
+                (p.re + 1.0 / 3.0).abs() < 1e-12 && p.im.abs() < 1e-12,
+                "{z:?}"
+            );
         }
         // Ishikawa n=2: three critical points, each a zero of the dual-number derivative.
         let p = ishikawa(2, "0.6", "0.3");

@@ -440,7 +440,6 @@ impl<R: Real> Machine<R> {
 }
 
 impl<R: Real> Ops for Machine<R> {
-
     #[inline(always)]
     fn has_jungck_s(&self) -> bool {
         self.jungck.is_some()

@@ -268,9 +268,8 @@ impl Prepared {
             } else {
                 0
             };
-        let image = u64::from(spec.view.width)
-            * u64::from(spec.view.height)
-            * crate::view::BYTES_PER_PIXEL;
+        let image =
+            u64::from(spec.view.width) * u64::from(spec.view.height) * crate::view::BYTES_PER_PIXEL;
         let total = per_ref * n_refs as u64 + image;
         if total > memory_limit {
             return Err(DeepError::TooLarge {
@@ -286,13 +285,27 @@ impl Prepared {
         let mut half_diag = step;
         half_diag.mul_assign(&Fx::from(0.5 * (w * w + h * h).sqrt() + 1.0));
         let orbit = |c: &Cx<Mpfr>, s: &Cx<Mpfr>| {
-            reference_orbit(&spec.params, c, s, spec.max_iter, spec.bailout.as_ref(), cancel)
-                .ok_or(DeepError::Cancelled)
+            reference_orbit(
+                &spec.params,
+                c,
+                s,
+                spec.max_iter,
+                spec.bailout.as_ref(),
+                cancel,
+            )
+            .ok_or(DeepError::Cancelled)
         };
         let main_start_ref = main_start;
         let orbit_len = |c: &Cx<Mpfr>, len: u32| {
-            reference_orbit(&spec.params, c, main_start_ref, len, spec.bailout.as_ref(), cancel)
-                .ok_or(DeepError::Cancelled)
+            reference_orbit(
+                &spec.params,
+                c,
+                main_start_ref,
+                len,
+                spec.bailout.as_ref(),
+                cancel,
+            )
+            .ok_or(DeepError::Cancelled)
         };
         let (mut main, mut ref_c, mut shift, mut nucleus) =
             (None, c.clone(), Cx::new(Fx::ZERO, Fx::ZERO), None);
@@ -317,7 +330,8 @@ impl Prepared {
                 .then_some(centre.len() as u32);
             let mut found = None;
             if let Some(period) = period {
-                let (mut cn, mut part, mut total) = (c.clone(), centre.fx.clone(), Cx::new(Fx::ZERO, Fx::ZERO));
+                let (mut cn, mut part, mut total) =
+                    (c.clone(), centre.fx.clone(), Cx::new(Fx::ZERO, Fx::ZERO));
                 let mut rho = half_diag;
                 let mut goal = half_diag;
                 goal.mul_assign(&Fx::from(2f64.powi(-140)));
@@ -387,7 +401,12 @@ impl Prepared {
                 let j = VECTOR_JUMP_LEVEL;
                 let r2_level1 = (0..orbit.f64.len())
                     .map(|m| match &table {
-                        Some(t) if m > 0 && m % (1 << j) == 0 && m + (1 << j) <= end && t.levels.len() > j => {
+                        Some(t)
+                            if m > 0
+                                && m % (1 << j) == 0
+                                && m + (1 << j) <= end
+                                && t.levels.len() > j =>
+                        {
                             t.levels[j][m >> j].r2_f64
                         }
                         _ => 0.0,
@@ -443,11 +462,22 @@ impl Prepared {
     }
 
     /// Renders the rows of `partial` not done yet (see [`crate::render_into`]).
-    pub fn render_into(&mut self, partial: &mut Partial, ctl: &RenderControl) -> Result<bool, ViewError> {
+    pub fn render_into(
+        &mut self,
+        partial: &mut Partial,
+        ctl: &RenderControl,
+    ) -> Result<bool, ViewError> {
         let totals = Totals::default();
         let this = &*self;
         let done = run_batches(&this.spec, partial, ctl, |rows| {
-            dispatch(this.spec.params.kind, Rows { p: this, rows, totals: &totals })
+            dispatch(
+                this.spec.params.kind,
+                Rows {
+                    p: this,
+                    rows,
+                    totals: &totals,
+                },
+            )
         })?;
         let s = &mut self.stats;
         s.perturbation_steps += totals.steps.load(Ordering::Relaxed);
@@ -679,6 +709,19 @@ struct RowCtx<'a> {
     starts_fx: Vec<Cx<Fx>>,
     crit_f64: Vec<Cx<f64>>,
     crit_fx: Vec<Cx<Fx>>,
+    /// Per start (the first reference's, then the critical points'): the smallest `|x − P|²`
+    /// a rebase onto it may produce. The stored `P` and `X_m` carry rounding errors of
+    /// `2^-53|P|`, so a delta below `2^-30|P|` would keep fewer than 23 good bits (a start at 0
+    /// has no such limit: Zhuoran's case).
+    min_f64: Vec<f64>,
+}
+
+/// Rebased deltas smaller than this fraction of the start's size are refused (see `RowCtx`).
+const REBASE_FLOOR: f64 = 9.313225746154785e-10; // 2^-30
+
+fn floor_sq(p: &Cx<f64>) -> f64 {
+    let r = norm(p).sqrt() * REBASE_FLOOR;
+    r * r
 }
 
 impl<'a> RowCtx<'a> {
@@ -693,6 +736,9 @@ impl<'a> RowCtx<'a> {
                 .critical
                 .iter()
                 .map(|c| Cx::new(Fx::from(c.re), Fx::from(c.im)))
+                .collect(),
+            min_f64: std::iter::once(p.refs.first().map_or(0.0, |r| floor_sq(&r.start)))
+                .chain(p.critical.iter().map(floor_sq))
                 .collect(),
         }
     }
@@ -723,6 +769,7 @@ fn run<S: Scheme, R: Num>(
     let tau = R::from_f64(rc.tau_sq, &());
     let high = R::from_f64(F64_HIGH, &());
     let (starts, crit) = R::points(rc);
+    let floors: Vec<R> = rc.min_f64.iter().map(|v| R::from_f64(*v, &())).collect();
     let mut tmp = Cx::new(R::of_fx(px.delta.re), R::of_fx(px.delta.im));
     dm.set_delta(&tmp);
     let (mut k, mut m, mut j) = (px.k, px.m, px.j);
@@ -730,24 +777,37 @@ fn run<S: Scheme, R: Num>(
     let mut table = p.refs[j].table.as_ref().filter(|_| use_bla);
     let (mut x, mut d) = (Cx::<R>::zero(&()), Cx::<R>::zero(&()));
     let (mut nx, mut nd, mut t) = (R::zero(&()), R::zero(&()), R::zero(&()));
+    // Every call makes at least one step before handing back, so events cannot ping-pong.
+    let mut progressed = false;
     let exit = 'pixel: loop {
         if k >= max_iter {
             break Exit::MaxIter;
         }
         x.assign_add(&orbit[m].x, dm.delta());
         x.norm_sqr_into(&mut nx);
-        if !(nx <= bail) {
+        if nx > bail || !nx.is_finite() {
             break Exit::Escaped(k, x.to_f64());
         }
         dm.delta().norm_sqr_into(&mut nd);
         d.assign_sub(&x, &starts[0]);
         d.norm_sqr_into(&mut t);
-        let mut near = t < nd || m + 1 >= orbit.len();
+        let mut near = t < nd && t >= floors[0] || m + 1 >= orbit.len();
+        // Critical points matter for rebasing when they have references, else only for the
+        // glitch test.
+        let crit_lim = if p.opts.critical_references {
+            nd
+        } else {
+            let mut l = nd;
+            l.mul_assign(&tau);
+            l
+        };
         for c in crit {
             d.assign_sub(&x, c);
             d.norm_sqr_into(&mut t);
-            near |= t < nd;
+            near |= t < crit_lim;
         }
+        let _ = &floors;
+        let mut rebased = false;
         if near {
             // Rebasing (and Pauldelbrot's test): the nearest start closer than the reference,
             // or any if the reference has ended.
@@ -756,21 +816,30 @@ fn run<S: Scheme, R: Num>(
             lim.mul_assign(&tau);
             d.assign_sub(&x, &starts[0]);
             d.norm_sqr_into(&mut t);
-            let mut best = (ended || t < nd).then_some((0, t));
+            let mut best = ((ended || t < nd) && t >= floors[0]).then_some((0, t));
             let glitch_main = p.main_is_critical && t < lim;
             let mut glitch_crit = false;
             for (i, c) in crit.iter().enumerate() {
                 d.assign_sub(&x, c);
                 d.norm_sqr_into(&mut t);
                 glitch_crit |= t < lim;
+                let allowed = t >= floors[i + 1];
+                // Too close to rebase precisely: a glitch only MPFR can settle.
+                glitch_crit |= t < lim && !allowed && p.opts.critical_references;
                 if p.opts.critical_references
+                    && allowed
                     && (ended || t < nd)
                     && best.as_ref().is_none_or(|(_, b)| t < *b)
                 {
                     best = Some((i + 1, t));
                 }
             }
-            if glitch_crit && !p.opts.critical_references {
+            let uncorrectable = crit.iter().enumerate().any(|(i, c)| {
+                d.assign_sub(&x, c);
+                d.norm_sqr_into(&mut t);
+                t < lim && (!p.opts.critical_references || t < floors[i + 1])
+            });
+            if uncorrectable || ended && best.is_none() {
                 break 'pixel Exit::Glitch;
             }
             px.corrected |= glitch_crit || glitch_main && best.is_some();
@@ -782,18 +851,27 @@ fn run<S: Scheme, R: Num>(
                 orbit = R::steps(&p.refs[i].orbit);
                 table = p.refs[i].table.as_ref().filter(|_| use_bla);
                 dm.delta().norm_sqr_into(&mut nd);
+                rebased = true;
             }
         }
         let jump = if m & 1 == 0
             && m > 0
             && let Some(tab) = table
         {
-            tab.lookup(m, orbit.len() - 1, |b| R::within(nd, b))
-                .filter(|b| k + b.len <= max_iter)
+            let end = (orbit.len() - 1).min(m + (max_iter - k) as usize);
+            tab.lookup(m, end, |b| R::within(nd, b))
         } else {
             None
         };
-        if handoff && jump.is_none() && (table.is_none() || m & 1 == 0 && m > 0) {
+        // (Never right after a rebase: the lane would recompute the distances from the
+        // rounded new delta and could ask for the same rebase again, forever.)
+        if handoff
+            && progressed
+            && !near
+            && !rebased
+            && jump.is_none()
+            && (table.is_none() || m & 1 == 0 && m > 0)
+        {
             break Exit::Handoff;
         }
         if let Some(b) = jump {
@@ -810,6 +888,7 @@ fn run<S: Scheme, R: Num>(
             k += 1;
             px.steps += 1;
         }
+        progressed = true;
         // Type change: f64 deltas that fall towards underflow go to Fx, Fx deltas that grew
         // into f64's range come back.
         dm.delta().norm_sqr_into(&mut nd);
@@ -1037,6 +1116,9 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         .map(|c| Cx::new(splat(c.re), splat(c.im)))
         .collect();
     let low = splat(F64_LOW);
+    let crit_refs = p.opts.critical_references;
+    let tau_v = splat(rc.tau_sq);
+    let floor0 = splat(rc.min_f64[0]);
     // Idle lanes read the longest reference from index 0 (no branch in the gather).
     let idle: &[RefStep<f64>] = p
         .refs
@@ -1081,7 +1163,8 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             loop {
                 let mut slot = match slots[i].take() {
                     Some(mut s) => {
-                        s.px.delta = Cx::new(Fx::from(delta.re.lane(i)), Fx::from(delta.im.lane(i)));
+                        s.px.delta =
+                            Cx::new(Fx::from(delta.re.lane(i)), Fx::from(delta.im.lane(i)));
                         s
                     }
                     None if next < width => {
@@ -1157,11 +1240,15 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             event |= nd.lt_mask(&L::from_fn(|i| cur_r2[i][done]));
             d.assign_sub(&x, &s0v);
             d.norm_sqr_into(&mut tt);
-            event |= tt.lt_mask(&nd);
+            event |= tt.lt_mask(&nd) & !tt.lt_mask(&floor0);
+            let mut crit_lim = nd;
+            if !crit_refs {
+                crit_lim.mul_assign(&tau_v);
+            }
             for c in &critv {
                 d.assign_sub(&x, c);
                 d.norm_sqr_into(&mut tt);
-                event |= tt.lt_mask(&nd);
+                event |= tt.lt_mask(&crit_lim);
             }
             if event & active != 0 {
                 flagged = event & active;

@@ -392,7 +392,7 @@ fn row_kernel<S: Scheme, L: Simd, const K: usize>(
         });
         let mut st: [LaneState<L>; K] =
             std::array::from_fn(|g| LaneState::new(max_iter, *ms[g].bailout_sq()));
-        let mut saved: [Cx<L>; K] = std::array::from_fn(|g| ms[g].x().clone());
+        let mut saved: [Cx<L>; K] = std::array::from_fn(|g| *ms[g].x());
         for g in 0..K {
             st[g].settle(0, ms[g].x());
             st[g].save(ms[g].x(), &mut saved[g]);
@@ -584,7 +584,7 @@ impl<L: Simd> LaneState<L> {
     /// Lanes back within `1e-13` of the saved iterate are on a cycle: they keep `max_iter`.
     #[inline(always)]
     fn cycles(&mut self, it: u32, x: &Cx<L>, saved: &mut Cx<L>) {
-        let mut d = x.clone();
+        let mut d = *x;
         d.sub_assign(saved);
         let mut d2 = L::zero(&());
         d.norm_sqr_into(&mut d2);
@@ -615,7 +615,12 @@ impl<L: Simd> LaneState<L> {
 /// `ν = k + j + 1 − log_D(ln|x_{k+j}| / ln B)` after `j` extra steps past the escape, with
 /// `B² = BIG_SQ` and `D` the degree of one step (docs/math.md §7: the log-log formula needs the
 /// degree of F, n² for Ishikawa, not n).
-pub(crate) fn smooth_value<S: Scheme>(m: &mut Machine<f64>, k: u32, x: (f64, f64), ln_d: f64) -> f32 {
+pub(crate) fn smooth_value<S: Scheme>(
+    m: &mut Machine<f64>,
+    k: u32,
+    x: (f64, f64),
+    ln_d: f64,
+) -> f32 {
     m.set_x(&Cx::new(x.0, x.1));
     let norm = |m: &Machine<f64>| m.x().re * m.x().re + m.x().im * m.x().im;
     let mut last = norm(m);

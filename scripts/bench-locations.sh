@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Renders the standard deep-zoom benchmark views of ../shared/bench-locations (the classical
+# Mandelbrot set: --scheme picard) at 1280x720 with their max_iter, prints the wall time of the
+# whole process, and checks a 4x2 image of each view against direct per-pixel MPFR.
+#
+#   scripts/bench-locations.sh [DIR] [--no-check]
+#
+# Needs the release binary (cargo build --release -p jungck-cli) and python3 (for 2/zoom).
+set -euo pipefail
+dir=${1:-../shared/bench-locations}
+check=${2:-}
+bin=${JUNGCK:-target/release/jungck}
+out=$(mktemp -d)
+trap 'rm -rf "$out"' EXIT
+printf '%-13s %9s %8s  %s\n' view max_iter wall 'MPFR check (4x2 pixels)'
+for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
+  t="$dir/$f.toml"
+  [ -f "$t" ] || continue
+  re=$(grep '^real' "$t" | cut -d'"' -f2)
+  im=$(grep '^imag' "$t" | cut -d'"' -f2)
+  zoom=$(grep '^zoom' "$t" | cut -d'"' -f2)
+  it=$(grep '^iterations' "$t" | tr -dc '0-9')
+  radius=$(python3 -c "from decimal import Decimal as D, getcontext as g; g().prec=60; print(D(2)/D('$zoom'))")
+  case $im in -*) c="$re${im}i" ;; *) c="$re+${im}i" ;; esac
+  args=(mandelbrot --scheme picard "--center=$c" --radius "$radius" --max-iter "$it" -q)
+  start=$(date +%s.%N)
+  "$bin" "${args[@]}" --width 1280 --height 720 --out "$out/$f.png"
+  wall=$(python3 -c "print(f'{$(date +%s.%N) - $start:.2f}')")
+  verdict=skipped
+  if [ "$check" != --no-check ]; then
+    "$bin" "${args[@]}" --width 4 --height 2 --out "$out/a.png" --counts "$out/a.npy"
+    "$bin" "${args[@]}" --width 4 --height 2 --out "$out/b.png" --counts "$out/b.npy" --engine mpfr
+    if cmp -s "$out/a.npy" "$out/b.npy"; then verdict="8/8 pixels equal"; else verdict="DIFFER"; fi
+  fi
+  printf '%-13s %9s %7ss  %s\n' "$f" "$it" "$wall" "$verdict"
+done
