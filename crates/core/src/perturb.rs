@@ -640,6 +640,16 @@ mod tests {
         out
     }
 
+    fn to_fx(refs: &[RefStep<f64>]) -> Vec<RefStep<Fx>> {
+        let f = |z: &Cx<f64>| Cx::new(Fx::from(z.re), Fx::from(z.im));
+        refs.iter()
+            .map(|r| RefStep {
+                x: f(&r.x),
+                stages: [f(&r.stages[0]), f(&r.stages[1])],
+            })
+            .collect()
+    }
+
     struct Steps<'a>(&'a mut DeltaMachine<f64>, &'a [RefStep<f64>]);
     impl WithScheme for Steps<'_> {
         type Output = ();
@@ -682,13 +692,7 @@ mod tests {
         for kind in SchemeKind::ALL {
             let p = params(kind, 2);
             let refs = reference(&p, (-0.2, 0.1), (0.05, -0.1), 20);
-            let fx: Vec<RefStep<Fx>> = refs
-                .iter()
-                .map(|r| RefStep {
-                    x: Cx::new(Fx::from(r.x.re), Fx::from(r.x.im)),
-                    stages: r.stages.map(|s| Cx::new(Fx::from(s.re), Fx::from(s.im))),
-                })
-                .collect();
+            let fx = to_fx(&refs);
             // Deltas of size 2^-3000 · (1e-3 …): the linear regime, so δ_k/2^-3000 is the
             // same for any scale; compare with f64 at scale 1e-9 (where δ² is negligible).
             let (d0, dc) = ((3e-3, 1e-3), (1e-3, -2e-3));
@@ -732,13 +736,7 @@ mod tests {
             let p = params(kind, 3);
             let (c, x) = (Cx::new(-0.2, 0.1), Cx::new(0.3, -0.2));
             let refs = reference(&p, (c.re, c.im), (x.re, x.im), 2);
-            let fx: Vec<RefStep<Fx>> = refs
-                .iter()
-                .map(|r| RefStep {
-                    x: Cx::new(Fx::from(r.x.re), Fx::from(r.x.im)),
-                    stages: r.stages.map(|s| Cx::new(Fx::from(s.re), Fx::from(s.im))),
-                })
-                .collect();
+            let fx = to_fx(&refs);
             let set = BlaSettings {
                 epsilon: 1e-10,
                 dc_max: Fx::ZERO,
