@@ -585,10 +585,9 @@ trait Num: Real<Ctx = ()> + Copy {
     fn within(nd: Self, b: &Bla) -> bool;
     /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
     #[inline(always)]
-    fn apply(b: &Bla, delta: &mut Cx<Self>, dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
+    fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
         let mut d = Cx::new(delta.re.fx(), delta.im.fx());
         b.apply(&mut d, dc_fx);
-        let _ = dc;
         *delta = Cx::new(Self::of_fx(d.re), Self::of_fx(d.im));
     }
 }
@@ -806,7 +805,6 @@ fn run<S: Scheme, R: Num>(
             d.norm_sqr_into(&mut t);
             near |= t < crit_lim;
         }
-        let _ = &floors;
         let mut rebased = false;
         if near {
             // Rebasing (and Pauldelbrot's test): the nearest start closer than the reference,
