@@ -1,6 +1,7 @@
 //! The `jungck` command.
 
 mod args;
+mod bench_cmd;
 mod numbers;
 mod orbit_cmd;
 mod paper_cmd;
@@ -43,6 +44,9 @@ enum Command {
     Cycle(Box<points_cmd::CycleArgs>),
     /// A parameter c where the orbit of z0 is periodic with exact period q, by Newton in c.
     Nucleus(Box<points_cmd::NucleusArgs>),
+    /// Measure on this machine what a scheme step costs in each number type and what each
+    /// render engine delivers, and how far each can be trusted against MPFR.
+    Bench(Box<bench_cmd::BenchArgs>),
 }
 
 fn main() -> ExitCode {
@@ -84,6 +88,7 @@ fn main() -> ExitCode {
         Command::Converge(a) => points_cmd::converge(a),
         Command::Cycle(a) => points_cmd::cycle(a),
         Command::Nucleus(a) => points_cmd::nucleus(a),
+        Command::Bench(a) => bench_cmd::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -240,10 +240,12 @@ fn plot(t: &TableResult) -> LinePlot {
             Series {
                 points: printed,
                 color: [210, 40, 40],
+                label: String::new(),
             },
             Series {
                 points: ours,
                 color: [31, 90, 180],
+                label: String::new(),
             },
         ],
         log_y: false,

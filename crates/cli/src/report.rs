@@ -243,6 +243,7 @@ impl OrbitReport {
             series: vec![Series {
                 points: self.rows.iter().map(|r| (r.k as f64, r.abs_f64)).collect(),
                 color: [31, 90, 180],
+                label: String::new(),
             }],
             log_y: false,
             width: 900,

@@ -735,3 +735,104 @@ fn parameter_files_round_trip_and_refuse_what_they_cannot_honour() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn bench_quick_reports_every_measurement_in_a_sensible_order() {
+    let dir = scratch("bench");
+    let report = dir.join("report");
+    let o = jungck(&[
+        "bench",
+        "--quick",
+        "--width",
+        "8",
+        "--height",
+        "6",
+        "--format",
+        "json",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON on stdout");
+    let cost = v["iteration_cost"].as_array().expect("iteration_cost array");
+    // 3 machine types + 8 MPFR precisions, 3 schemes, 3 degrees.
+    assert_eq!(cost.len(), 11 * 3 * 3);
+    let ns = |ty: &str, bits: u64, n: u64, scheme: &str| {
+        cost.iter()
+            .find(|r| {
+                r["number_type"] == ty
+                    && r["bits"] == bits
+                    && r["n"] == n
+                    && r["scheme"] == scheme
+            })
+            .and_then(|r| r["ns_per_iter"].as_f64())
+            .unwrap_or_else(|| panic!("no row {ty} {bits} {n} {scheme}"))
+    };
+    for r in cost {
+        assert!(r["ns_per_iter"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["ns_per_iter_all_threads"].as_f64().unwrap() > 0.0, "{r}");
+    }
+    for scheme in ["picard", "mann", "ishikawa"] {
+        for n in [2, 3, 4] {
+            let (f, m128, m1024) = (
+                ns("f64", 53, n, scheme),
+                ns("mpfr", 128, n, scheme),
+                ns("mpfr", 1024, n, scheme),
+            );
+            assert!(f < m128 && m128 < m1024, "{scheme} n={n}: {f} {m128} {m1024}");
+        }
+    }
+    let engines = v["engines"]["results"].as_array().unwrap();
+    for e in ["f64", "perturbation", "bla", "mpfr"] {
+        let r = engines.iter().find(|r| r["engine"] == e).expect(e);
+        assert!(r["pixels_per_s"].as_f64().unwrap() > 0.0);
+    }
+    // The accuracy study: at 1e-20 direct f64 fails on the classical set, the deep engines hold.
+    let depth = v["accuracy"]["depth"].as_array().unwrap();
+    let at = depth
+        .iter()
+        .find(|d| d["radius"] == "1e-20" && d["view"].as_str().unwrap().starts_with("picard"))
+        .expect("a 1e-20 row");
+    let dis = &at["disagreement_with_mpfr"];
+    assert!(dis["f64"].as_f64().unwrap() > 0.5, "{at}");
+    assert!(dis["perturbation"].as_f64().unwrap() <= 0.005, "{at}");
+    assert!(dis["bla"].as_f64().unwrap() <= 0.005, "{at}");
+    for o in v["accuracy"]["orbits"].as_array().unwrap() {
+        assert!(o["departs_f32"].as_u64().unwrap() < o["departs_f64"].as_u64().unwrap());
+    }
+    assert_eq!(v["accuracy"]["fixed_points"].as_array().unwrap().len(), 9);
+    // The report folder: markdown with every section, plots that are PNGs, the raw numbers.
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    for section in [
+        "## Findings",
+        "## Cost of one scheme step",
+        "## Engines",
+        "## Orbit agreement",
+        "## Image agreement",
+        "## Fixed points",
+        "cost.png",
+    ] {
+        assert!(md.contains(section), "report.md lacks {section}");
+    }
+    for png in ["cost.png", "depth-1.png", "depth-2.png"] {
+        let bytes = std::fs::read(report.join(png)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{png}");
+    }
+    let saved: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("results.json")).unwrap()).unwrap();
+    assert_eq!(saved["iteration_cost"].as_array().unwrap().len(), cost.len());
+}
+
+#[test]
+fn bench_refuses_bad_sizes_and_a_file_as_report_folder() {
+    let o = jungck(&["bench", "--quick", "--width", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("width"), "{}", stderr(&o));
+    let dir = scratch("bench-file");
+    let file = dir.join("taken");
+    std::fs::write(&file, "keep me").unwrap();
+    let o = jungck(&["bench", "--quick", "--report", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a folder"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep me");
+}

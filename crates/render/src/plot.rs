@@ -10,6 +10,8 @@ use std::path::Path;
 pub struct Series {
     pub points: Vec<(f64, f64)>,
     pub color: [u8; 3],
+    /// Legend entry (none when empty).
+    pub label: String,
 }
 
 /// A 2-D line plot.
@@ -103,7 +105,9 @@ impl LinePlot {
         }
         let pad = (y1 - y0) * 0.05;
         let (y0, y1) = (y0 - if y0 == 0.0 { 0.0 } else { pad }, y1 + pad);
-        let (left, right, top, bottom) = (90i64, 20i64, 40i64, 50i64);
+        let legend = self.series.iter().any(|s| !s.label.is_empty());
+        let (left, right, top) = (90i64, 20i64, 40i64);
+        let bottom = if legend { 66i64 } else { 50 };
         let (pw, ph) = (i64::from(w) - left - right, i64::from(h) - top - bottom);
         let sx = |x: f64| left as f64 + (x - x0) / (x1 - x0) * pw as f64;
         let sy = |y: f64| (top + ph) as f64 - (y - y0) / (y1 - y0) * ph as f64;
@@ -154,7 +158,7 @@ impl LinePlot {
         draw_text(
             &self.x_label,
             left + (pw - xl) / 2,
-            i64::from(h) - 20,
+            top + ph + 30,
             1,
             |a, b| put(&mut img, a, b, ink),
         );
@@ -191,6 +195,19 @@ impl LinePlot {
                     }
                 }
             }
+        }
+        // Legend, in a row under the x label (outside the data): a swatch and the label per
+        // named series.
+        let mut x = left;
+        for s in self.series.iter().filter(|s| !s.label.is_empty()) {
+            let y = i64::from(h) - 12;
+            for dy in 0..7 {
+                for dx in 0..14 {
+                    put(&mut img, x + dx, y + dy, s.color);
+                }
+            }
+            draw_text(&s.label, x + 20, y, 1, |a, b| put(&mut img, a, b, ink));
+            x += 20 + i64::from(text_width(&s.label, 1)) + 24;
         }
         img
     }
@@ -239,6 +256,7 @@ mod tests {
             series: vec![Series {
                 points: (0..20).map(|k| (k as f64, 0.1 + 0.01 * k as f64)).collect(),
                 color: [200, 30, 30],
+                label: String::new(),
             }],
             log_y: false,
             width: 400,
@@ -251,6 +269,7 @@ mod tests {
             series: vec![Series {
                 points: vec![(0.0, 1.0), (1.0, 1e3), (2.0, 1e9), (3.0, 1e27)],
                 color: [0, 0, 0],
+                label: String::new(),
             }],
             ..p
         }
