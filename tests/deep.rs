@@ -188,9 +188,9 @@ fn ishikawa_cubic_1e20() {
     cross_validate("ishikawa a=0.7 b=0.4 n=3 r=1e-20", &s, 4);
 }
 
-#[test]
-fn julia_set_1e320_at_a_repelling_fixed_point() {
-    // Repelling fixed points lie on the Julia set, which is self-similar around them.
+/// The Julia view of Ishikawa's scheme (α = 0.6, β = 0.3, c = −0.4+0.6i) centred at its
+/// repelling fixed point (340 digits): self-similar there at every scale.
+fn repelling_julia_view(radius: &str, max_iter: u32) -> RenderSpec {
     let p = params(SchemeKind::Ishikawa, 2, "0.6", "0.3");
     let c: ComplexDecimal = "-0.4+0.6i".parse().unwrap();
     let fp = fixed_points(&p, &c, 340).unwrap();
@@ -204,8 +204,37 @@ fn julia_set_1e320_at_a_repelling_fixed_point() {
     } else {
         format!("{re}+{im}i")
     };
-    let s = spec(&p, Plane::Julia { c }, &center, "1e-320", 24, 18, 4000);
+    spec(&p, Plane::Julia { c }, &center, radius, 24, 18, max_iter)
+}
+
+#[test]
+fn julia_set_1e320_at_a_repelling_fixed_point() {
+    // Repelling fixed points lie on the Julia set, which is self-similar around them.
+    let s = repelling_julia_view("1e-320", 4000);
     cross_validate("julia ishikawa n=2 r=1e-320", &s, 4);
+}
+
+#[test]
+fn julia_interior_pixels_settle_early_and_still_match_mpfr() {
+    // Interior pixels of a Julia view converge to the attracting cycle with the critical-point
+    // reference they follow: their deltas shrink forever (into Fx) unless settled as interior
+    // once they provably cannot grow back. The counts must not change.
+    for radius in ["1e-9", "1e-40"] {
+        let s = repelling_julia_view(radius, 3000);
+        cross_validate(&format!("julia interior r={radius}"), &s, 4);
+        let (counts, stats) = render_deep(&s, opts(Engine::Perturbation), LIMIT).unwrap();
+        let interior = counts.counts.iter().filter(|&&c| c == s.max_iter).count() as u64;
+        assert!(interior > 0, "the view has interior pixels");
+        assert!(
+            stats.settled_pixels > interior / 2,
+            "r={radius}: {} of {interior} interior pixels settled",
+            stats.settled_pixels
+        );
+        eprintln!(
+            "julia interior r={radius}: {} of {interior} interior pixels settled early",
+            stats.settled_pixels
+        );
+    }
 }
 
 #[test]

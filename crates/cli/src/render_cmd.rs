@@ -542,7 +542,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
             eprintln!(
                 "references: {} at {} (steps {:?}) in {ref_secs:.3} s; {} steps skipped by {} \
                  BLA jumps; glitches: {} pixels corrected by critical-point references, {} \
-                 recomputed in MPFR",
+                 recomputed in MPFR; {} interior pixels settled early",
                 st.reference_steps.len(),
                 match st.nucleus_period {
                     Some(p) => format!("the nucleus of period {p} near the centre"),
@@ -552,7 +552,8 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
                 st.bla_steps,
                 st.bla_jumps,
                 st.corrected_pixels,
-                st.mpfr_pixels
+                st.mpfr_pixels,
+                st.settled_pixels
             );
         }
     }

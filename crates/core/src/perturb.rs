@@ -615,6 +615,34 @@ pub fn nucleus_offset(
     None
 }
 
+/// `log2` of the largest amplification of a small perturbation along an orbit from each step
+/// on: `g[m] = log2 max_{l ≥ m} |∏_{i=m}^{l−1} F'(X_i)|` (0 for the empty product), from
+/// `F'` by dual numbers through the one scheme program, at fixed `c`.
+///
+/// With it a Julia pixel whose delta is far below the scale of the orbit can be settled at
+/// once: `|δ_l| ≤ 2^g[m]·|δ_m|` to first order, so if that bound is still tiny the pixel stays
+/// on the (non-escaping) reference to its end. This is what makes interior pixels of deep
+/// Julia views cheap: their deltas contract towards the attracting cycle forever, and would
+/// otherwise be stepped in `Fx` for all their remaining iterations.
+pub fn suffix_gains(p: &SchemeParams, c: &Cx<f64>, xs: &[Cx<f64>]) -> Vec<f32> {
+    use crate::dual::{derivative, seed};
+    let mut m = crate::scheme::Machine::new(p, &seed(c, false), &());
+    let mut g = vec![0f32; xs.len()];
+    let mut next = 0f64;
+    for i in (0..xs.len().saturating_sub(1)).rev() {
+        m.set_x(&seed(&xs[i], true));
+        m.steps(p.kind, 1);
+        let d = derivative(m.x());
+        // Near a critical point `F'` vanishes and the quadratic term `F''δ²/2` dominates;
+        // counting each step's contraction as at most 2^-100 keeps that term (with
+        // |δ| ≤ 2^-200 and |F''| far below 2^100 on a bounded orbit) inside the bound.
+        let f = d.re.hypot(d.im).log2().max(-100.0);
+        next = (f + next).max(0.0);
+        g[i] = next as f32;
+    }
+    g
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -755,5 +783,61 @@ mod tests {
             assert!((b.0 - db.0).abs() + (b.1 - db.1).abs() < 1e-12, "{kind}");
             assert!(t.levels[0][0].r > Fx::ZERO);
         }
+    }
+
+    #[test]
+    fn suffix_gains_bound_the_growth_of_a_small_perturbation() {
+        // Near a repelling fixed point the gain grows; a tiny perturbation at step m never
+        // grows by more than 2^g[m] (checked against two f64 orbits 1e-12 apart).
+        let p = SchemeParams::new(
+            SchemeKind::Ishikawa,
+            2,
+            "0.6".parse().unwrap(),
+            "0.3".parse().unwrap(),
+            "1".parse().unwrap(),
+        )
+        .unwrap();
+        let c = Cx::new(-0.4, 0.6);
+        let mut grew = false;
+        for x0 in [Cx::new(0.3, 0.2), Cx::new(1.375_953_851_7, -0.342_483_795_7)] {
+            let mut m = crate::scheme::Machine::<f64>::new(&p, &c, &());
+            m.set_x(&x0);
+            let mut xs = vec![*m.x()];
+            for _ in 0..40 {
+                m.steps(p.kind, 1);
+                if m.escaped() {
+                    break;
+                }
+                xs.push(*m.x());
+            }
+            let g = suffix_gains(&p, &c, &xs);
+            assert_eq!(g.len(), xs.len());
+            assert_eq!(*g.last().unwrap(), 0.0);
+            grew |= g[0] > 4.0;
+            let h = 1e-12;
+            for start in [0usize, 5, 10] {
+                if start >= xs.len() {
+                    continue;
+                }
+                let mut q = crate::scheme::Machine::<f64>::new(&p, &c, &());
+                q.set_x(&Cx::new(xs[start].re + h, xs[start].im));
+                // (The empty product: the perturbation itself at l = m.)
+                let (mut worst, mut linear) = (1f64, true);
+                for x in &xs[start + 1..] {
+                    q.steps(p.kind, 1);
+                    let e = (q.x().re - x.re).hypot(q.x().im - x.im);
+                    if e > 1e-6 {
+                        linear = false;
+                        break;
+                    }
+                    worst = worst.max(e / h);
+                }
+                let w = worst.log2();
+                assert!(w <= f64::from(g[start]) + 0.01, "{start}: {w} vs {}", g[start]);
+                // Where the perturbation stayed linear to the end, the bound is attained.
+                assert!(!linear || w >= f64::from(g[start]) - 0.5, "{start}: {w} vs {}", g[start]);
+            }
+        }
+        assert!(grew, "the orbit near the repelling fixed point amplifies");
     }
 }

@@ -24,6 +24,7 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
+    suffix_gains,
     Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, nucleus_offset,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
@@ -140,6 +141,8 @@ pub struct DeepStats {
     pub bla_jumps: u64,
     /// Pixels that met Pauldelbrot's test and were corrected by a critical-point reference.
     pub corrected_pixels: u64,
+    /// Julia pixels settled as interior once their delta could no longer grow to matter.
+    pub settled_pixels: u64,
     /// Pixels recomputed in MPFR (glitches that no reference could correct).
     pub mpfr_pixels: u64,
 }
@@ -183,7 +186,17 @@ struct Reference {
     r2_level1: Vec<f64>,
     start: Cx<f64>,
     start_fx: Cx<Fx>,
+    /// Julia images, references that never escape: [`suffix_gains`] along the orbit, so a
+    /// pixel whose delta can no longer grow to matter is settled as interior at once.
+    gains: Vec<f32>,
 }
+
+/// A Julia pixel on a non-escaping reference whose delta provably stays below `2^SETTLE_LOG2`
+/// to the reference's end (to first order; [`suffix_gains`] clamps each step's contraction so
+/// the dropped higher-order terms stay covered) never leaves it: its count is `max_iter`.
+const SETTLE_LOG2: f64 = -200.0;
+/// The settle test runs only below this `|δ|²` (one comparison on the common path).
+const SETTLE_CHECK_SQ: f64 = 1e-120;
 
 /// Everything computed once per deep render before the pixels.
 pub struct Prepared {
@@ -412,7 +425,15 @@ impl Prepared {
                         _ => 0.0,
                     })
                     .collect();
+                let gains = if !mandelbrot && !orbit.escaped {
+                    let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
+                    let (re, im) = ref_c.to_f64();
+                    suffix_gains(&spec.params, &Cx::new(re, im), &xs)
+                } else {
+                    Vec::new()
+                };
                 Reference {
+                    gains,
                     r2_level1,
                     start: orbit.f64[0].x,
                     start_fx: orbit.fx[0].x,
@@ -484,6 +505,7 @@ impl Prepared {
         s.bla_steps += totals.bla_steps.load(Ordering::Relaxed);
         s.bla_jumps += totals.bla_jumps.load(Ordering::Relaxed);
         s.corrected_pixels += totals.corrected.load(Ordering::Relaxed);
+        s.settled_pixels += totals.settled.load(Ordering::Relaxed);
         s.mpfr_pixels += totals.mpfr.load(Ordering::Relaxed);
         Ok(done)
     }
@@ -538,6 +560,7 @@ struct Tally {
     bla_steps: u64,
     bla_jumps: u64,
     corrected: u64,
+    settled: u64,
     mpfr: u64,
 }
 
@@ -547,6 +570,7 @@ struct Totals {
     bla_steps: AtomicU64,
     bla_jumps: AtomicU64,
     corrected: AtomicU64,
+    settled: AtomicU64,
     mpfr: AtomicU64,
 }
 
@@ -583,6 +607,8 @@ trait Num: Real<Ctx = ()> + Copy {
     fn fx(self) -> Fx;
     /// `|δ|² < r²` of a table entry.
     fn within(nd: Self, b: &Bla) -> bool;
+    /// An upper bound of `log2 self` (`−∞` for zero).
+    fn log2_upper(self) -> f64;
     /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
     #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
@@ -612,6 +638,10 @@ impl Num for f64 {
     #[inline(always)]
     fn within(nd: f64, b: &Bla) -> bool {
         nd < b.r2_f64
+    }
+    fn log2_upper(self) -> f64 {
+        // (f64's log2 is within an ulp; the margin covers it.)
+        self.log2() + 1e-9
     }
     #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>) {
@@ -656,6 +686,13 @@ impl Num for Fx {
         r2.mul_assign(&b.r);
         nd < r2
     }
+    fn log2_upper(self) -> f64 {
+        if self.is_zero() {
+            f64::NEG_INFINITY
+        } else {
+            f64::from(self.log2_floor()) + 1.0
+        }
+    }
 }
 
 /// Below this `|δ|²` (`|δ| ≈ 1e-145`) the `f64` loop's squared norms would underflow: the
@@ -676,6 +713,7 @@ struct Pixel {
     /// `|Δc|²` if it is too small for `f64` (then it must stay negligible against `δ`).
     dc_tiny: Option<f64>,
     corrected: bool,
+    settled: bool,
     steps: u64,
     bla_steps: u64,
     bla_jumps: u64,
@@ -774,6 +812,8 @@ fn run<S: Scheme, R: Num>(
     let (mut k, mut m, mut j) = (px.k, px.m, px.j);
     let mut orbit = R::steps(&p.refs[j].orbit);
     let mut table = p.refs[j].table.as_ref().filter(|_| use_bla);
+    let mut gains = &p.refs[j].gains[..];
+    let settle_check = R::from_f64(SETTLE_CHECK_SQ, &());
     let (mut x, mut d) = (Cx::<R>::zero(&()), Cx::<R>::zero(&()));
     let (mut nx, mut nd, mut t) = (R::zero(&()), R::zero(&()), R::zero(&()));
     // Every call makes at least one step before handing back, so events cannot ping-pong.
@@ -788,6 +828,14 @@ fn run<S: Scheme, R: Num>(
             break Exit::Escaped(k, x.to_f64());
         }
         dm.delta().norm_sqr_into(&mut nd);
+        if !gains.is_empty()
+            && nd < settle_check
+            && m + ((max_iter - k) as usize) < orbit.len()
+            && (0.5 * nd.log2_upper() + f64::from(gains[m])) < SETTLE_LOG2
+        {
+            px.settled = true;
+            break Exit::MaxIter;
+        }
         d.assign_sub(&x, &starts[0]);
         d.norm_sqr_into(&mut t);
         let mut near = t < nd && t >= floors[0] || m + 1 >= orbit.len();
@@ -848,6 +896,7 @@ fn run<S: Scheme, R: Num>(
                 m = 0;
                 orbit = R::steps(&p.refs[i].orbit);
                 table = p.refs[i].table.as_ref().filter(|_| use_bla);
+                gains = &p.refs[i].gains[..];
                 dm.delta().norm_sqr_into(&mut nd);
                 rebased = true;
             }
@@ -967,6 +1016,7 @@ fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixe
         dc_tiny,
         bail_sq: *m64.bailout_sq(),
         corrected: false,
+        settled: false,
         steps: 0,
         bla_steps: 0,
         bla_jumps: 0,
@@ -996,6 +1046,7 @@ fn finish<S: Scheme>(
     t.bla_steps += px.bla_steps;
     t.bla_jumps += px.bla_jumps;
     t.corrected += u64::from(px.corrected);
+    t.settled += u64::from(px.settled);
     set_pixel_c(p, m64, row, col);
     match e {
         Exit::Escaped(k, x) => (k, smooth_value::<S>(m64, k, x, ln_d), px.steps),
@@ -1289,6 +1340,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         (&totals.bla_steps, t.bla_steps),
         (&totals.bla_jumps, t.bla_jumps),
         (&totals.corrected, t.corrected),
+        (&totals.settled, t.settled),
         (&totals.mpfr, t.mpfr),
     ] {
         a.fetch_add(b, Ordering::Relaxed);
