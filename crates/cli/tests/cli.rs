@@ -754,16 +754,15 @@ fn bench_quick_reports_every_measurement_in_a_sensible_order() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON on stdout");
-    let cost = v["iteration_cost"].as_array().expect("iteration_cost array");
+    let cost = v["iteration_cost"]
+        .as_array()
+        .expect("iteration_cost array");
     // 3 machine types + 8 MPFR precisions, 3 schemes, 3 degrees.
     assert_eq!(cost.len(), 11 * 3 * 3);
     let ns = |ty: &str, bits: u64, n: u64, scheme: &str| {
         cost.iter()
             .find(|r| {
-                r["number_type"] == ty
-                    && r["bits"] == bits
-                    && r["n"] == n
-                    && r["scheme"] == scheme
+                r["number_type"] == ty && r["bits"] == bits && r["n"] == n && r["scheme"] == scheme
             })
             .and_then(|r| r["ns_per_iter"].as_f64())
             .unwrap_or_else(|| panic!("no row {ty} {bits} {n} {scheme}"))
@@ -779,7 +778,10 @@ fn bench_quick_reports_every_measurement_in_a_sensible_order() {
                 ns("mpfr", 128, n, scheme),
                 ns("mpfr", 1024, n, scheme),
             );
-            assert!(f < m128 && m128 < m1024, "{scheme} n={n}: {f} {m128} {m1024}");
+            assert!(
+                f < m128 && m128 < m1024,
+                "{scheme} n={n}: {f} {m128} {m1024}"
+            );
         }
     }
     let engines = v["engines"]["results"].as_array().unwrap();
@@ -820,7 +822,10 @@ fn bench_quick_reports_every_measurement_in_a_sensible_order() {
     }
     let saved: serde_json::Value =
         serde_json::from_slice(&std::fs::read(report.join("results.json")).unwrap()).unwrap();
-    assert_eq!(saved["iteration_cost"].as_array().unwrap().len(), cost.len());
+    assert_eq!(
+        saved["iteration_cost"].as_array().unwrap().len(),
+        cost.len()
+    );
 }
 
 #[test]

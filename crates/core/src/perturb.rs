@@ -616,28 +616,24 @@ pub fn nucleus_offset(
 }
 
 /// `log2` of the largest amplification of a small perturbation along an orbit from each step
-/// on: `g[m] = log2 max_{l ≥ m} |∏_{i=m}^{l−1} F'(X_i)|` (0 for the empty product), from
-/// `F'` by dual numbers through the one scheme program, at fixed `c`.
+/// on: `g[m] = log2 max_{l ≥ m} ∏_{i=m}^{l−1} f_i` (0 for the empty product), where
+/// `f_i = |F'(X_i)| + |F''(X_i)|·2^-199 + 2^-300` bounds `|F(X_i + δ) − F(X_i)|/|δ|` for every
+/// `|δ| ≤ 2^-200` (the second-order term included; the third stays below the last term while
+/// `|F'''| < 2^100`). `F'` and `F''` come from `cp`: the one scheme program over nested duals.
 ///
 /// With it a Julia pixel whose delta is far below the scale of the orbit can be settled at
-/// once: `|δ_l| ≤ 2^g[m]·|δ_m|` to first order, so if that bound is still tiny the pixel stays
-/// on the (non-escaping) reference to its end. This is what makes interior pixels of deep
-/// Julia views cheap: their deltas contract towards the attracting cycle forever, and would
-/// otherwise be stepped in `Fx` for all their remaining iterations.
-pub fn suffix_gains(p: &SchemeParams, c: &Cx<f64>, xs: &[Cx<f64>]) -> Vec<f32> {
-    use crate::dual::{derivative, seed};
-    let mut m = crate::scheme::Machine::new(p, &seed(c, false), &());
+/// once: while `|δ_m|·2^g[m] ≤ 2^-200` every later `|δ_l|` is bounded by it, so the pixel
+/// stays on the (non-escaping) reference to its end. This is what makes interior pixels of
+/// deep Julia views cheap: their deltas contract towards the attracting cycle for ever, and
+/// would otherwise be stepped in `Fx` for all their remaining iterations.
+pub fn suffix_gains(cp: &crate::poly::CriticalPoints, xs: &[Cx<f64>]) -> Vec<f32> {
+    use crate::poly::PolyFn;
     let mut g = vec![0f32; xs.len()];
     let mut next = 0f64;
     for i in (0..xs.len().saturating_sub(1)).rev() {
-        m.set_x(&seed(&xs[i], true));
-        m.steps(p.kind, 1);
-        let d = derivative(m.x());
-        // Near a critical point `F'` vanishes and the quadratic term `F''δ²/2` dominates;
-        // counting each step's contraction as at most 2^-100 keeps that term (with
-        // |δ| ≤ 2^-200 and |F''| far below 2^100 on a bounded orbit) inside the bound.
-        let f = d.re.hypot(d.im).log2().max(-100.0);
-        next = (f + next).max(0.0);
+        let (d1, d2) = cp.eval(&xs[i]);
+        let f = d1.re.hypot(d1.im) + d2.re.hypot(d2.im) * 2f64.powi(-199) + 2f64.powi(-300);
+        next = (f.log2() + next).max(0.0);
         g[i] = next as f32;
     }
     g
@@ -799,7 +795,10 @@ mod tests {
         .unwrap();
         let c = Cx::new(-0.4, 0.6);
         let mut grew = false;
-        for x0 in [Cx::new(0.3, 0.2), Cx::new(1.375_953_851_7, -0.342_483_795_7)] {
+        for x0 in [
+            Cx::new(0.3, 0.2),
+            Cx::new(1.375_953_851_7, -0.342_483_795_7),
+        ] {
             let mut m = crate::scheme::Machine::<f64>::new(&p, &c, &());
             m.set_x(&x0);
             let mut xs = vec![*m.x()];
@@ -810,7 +809,8 @@ mod tests {
                 }
                 xs.push(*m.x());
             }
-            let g = suffix_gains(&p, &c, &xs);
+            let cp = crate::poly::CriticalPoints::new(&p, &"-0.4+0.6i".parse().unwrap());
+            let g = suffix_gains(&cp, &xs);
             assert_eq!(g.len(), xs.len());
             assert_eq!(*g.last().unwrap(), 0.0);
             grew |= g[0] > 4.0;
@@ -833,9 +833,17 @@ mod tests {
                     worst = worst.max(e / h);
                 }
                 let w = worst.log2();
-                assert!(w <= f64::from(g[start]) + 0.01, "{start}: {w} vs {}", g[start]);
+                assert!(
+                    w <= f64::from(g[start]) + 0.01,
+                    "{start}: {w} vs {}",
+                    g[start]
+                );
                 // Where the perturbation stayed linear to the end, the bound is attained.
-                assert!(!linear || w >= f64::from(g[start]) - 0.5, "{start}: {w} vs {}", g[start]);
+                assert!(
+                    !linear || w >= f64::from(g[start]) - 0.5,
+                    "{start}: {w} vs {}",
+                    g[start]
+                );
             }
         }
         assert!(grew, "the orbit near the repelling fixed point amplifies");

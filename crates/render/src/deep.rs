@@ -24,8 +24,7 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
-    suffix_gains,
-    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, nucleus_offset,
+    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, nucleus_offset, suffix_gains,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
@@ -192,8 +191,8 @@ struct Reference {
 }
 
 /// A Julia pixel on a non-escaping reference whose delta provably stays below `2^SETTLE_LOG2`
-/// to the reference's end (to first order; [`suffix_gains`] clamps each step's contraction so
-/// the dropped higher-order terms stay covered) never leaves it: its count is `max_iter`.
+/// to the reference's end ([`suffix_gains`] bounds each step's growth for such deltas, the
+/// second-order term included) never leaves it: its count is `max_iter`.
 const SETTLE_LOG2: f64 = -200.0;
 /// The settle test runs only below this `|δ|²` (one comparison on the common path).
 const SETTLE_CHECK_SQ: f64 = 1e-120;
@@ -427,8 +426,7 @@ impl Prepared {
                     .collect();
                 let gains = if !mandelbrot && !orbit.escaped {
                     let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
-                    let (re, im) = ref_c.to_f64();
-                    suffix_gains(&spec.params, &Cx::new(re, im), &xs)
+                    suffix_gains(&CriticalPoints::new(&spec.params, &c_dec), &xs)
                 } else {
                     Vec::new()
                 };

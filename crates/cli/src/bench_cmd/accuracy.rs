@@ -253,8 +253,7 @@ pub fn fixed_point_study(max_steps: usize) -> Result<Vec<FixedPointRow>> {
         let (x32, _) = iterate_to_limit::<f32>(&p, &c, &z0, &(), max_steps);
         let (x64, steps_f64) = iterate_to_limit::<f64>(&p, &c, &z0, &(), max_steps);
         let (x32, x64) = (exact(&x32), exact(&x64));
-        let (xmp, steps_mpfr) =
-            iterate_to_limit::<Mpfr>(&p, &c, &z0, &FIXED_POINT_BITS, max_steps);
+        let (xmp, steps_mpfr) = iterate_to_limit::<Mpfr>(&p, &c, &z0, &FIXED_POINT_BITS, max_steps);
         let fps = fixed_points(&p, &c, NEWTON_DIGITS)
             .with_context(|| format!("fixed points of {}", t.id))?;
         // The limit is the fixed point the MPFR iterate ended next to.

@@ -82,9 +82,9 @@ impl Plan {
     pub fn new(args: &BenchArgs) -> Result<Plan, UsageError> {
         let width = args.width.unwrap_or(if args.quick { 24 } else { 64 });
         let height = args.height.unwrap_or((width * 3 / 4).max(2));
-        let threads = args.threads.unwrap_or_else(|| {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        });
+        let threads = args
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
         Ok(Plan {
             quick: args.quick,
             budget: if args.quick {
@@ -99,7 +99,11 @@ impl Plan {
             engine_samples: if args.quick { 3 } else { 7 },
             mpfr_samples: if args.quick { 1 } else { 3 },
             orbit_steps: if args.quick { 1000 } else { 4000 },
-            radii: if args.quick { &RADII_QUICK } else { &RADII_FULL },
+            radii: if args.quick {
+                &RADII_QUICK
+            } else {
+                &RADII_FULL
+            },
             fixed_point_steps: 20_000,
         })
     }

@@ -3,8 +3,7 @@
 
 use super::Plan;
 use super::accuracy::{
-    DepthRow, FIXED_POINT_BITS, FixedPointRow, NEWTON_DIGITS, ORBIT_BITS, ORBIT_TOLERANCE,
-    OrbitRow,
+    DepthRow, FIXED_POINT_BITS, FixedPointRow, NEWTON_DIGITS, ORBIT_BITS, ORBIT_TOLERANCE, OrbitRow,
 };
 use super::cost::{CostRow, NumberType};
 use super::engines::EngineRow;
@@ -202,7 +201,9 @@ impl Results {
             s.push_str(&format!("|{}\n", "---:|".repeat(head.len())));
         }
         for r in &self.cost {
-            let f64_ns = self.ns(NumberType::F64, r.scheme.name(), r.n).unwrap_or(f64::NAN);
+            let f64_ns = self
+                .ns(NumberType::F64, r.scheme.name(), r.n)
+                .unwrap_or(f64::NAN);
             let cells = [
                 r.number_type.name().to_string(),
                 r.number_type.bits().to_string(),
@@ -248,7 +249,13 @@ impl Results {
         let mut s = String::new();
         let sep = if md { " | " } else { "  " };
         let head = [
-            "case", "λ", "f32 departs", "predicted", "f64 departs", "predicted", "steps",
+            "case",
+            "λ",
+            "f32 departs",
+            "predicted",
+            "f64 departs",
+            "predicted",
+            "steps",
         ]
         .map(String::from);
         let widths = [26, 6, 11, 9, 11, 9, 6];
@@ -275,10 +282,7 @@ impl Results {
     fn depth_table(&self, md: bool) -> String {
         let mut s = String::new();
         let sep = if md { " | " } else { "  " };
-        let head = [
-            "view", "radius", "counts", "f64", "perturbation", "bla",
-        ]
-        .map(String::from);
+        let head = ["view", "radius", "counts", "f64", "perturbation", "bla"].map(String::from);
         let widths = [40, 7, 6, 7, 12, 7];
         table_row(&mut s, md, sep, &head, &widths);
         if md {
@@ -359,7 +363,11 @@ impl Results {
                 ),
             });
         }
-        for d in self.depth.iter().filter(|d| d.radius.to_string() == "1e-20") {
+        for d in self
+            .depth
+            .iter()
+            .filter(|d| d.radius.to_string() == "1e-20")
+        {
             out.push(format!(
                 "At radius 1e-20 ({}): f64 differs from MPFR on {:.1}% of the pixels, \
                  perturbation on {:.1}%, BLA on {:.1}%.",
@@ -369,7 +377,12 @@ impl Results {
                 100.0 * frac(d, Engine::Bla)
             ));
         }
-        if let Some(f) = self.fixed_points.iter().map(|f| f.digits_f64).reduce(f64::min) {
+        if let Some(f) = self
+            .fixed_points
+            .iter()
+            .map(|f| f.digits_f64)
+            .reduce(f64::min)
+        {
             let m = self
                 .fixed_points
                 .iter()
@@ -456,7 +469,9 @@ impl Results {
                 e.disagreement
             );
         }
-        s.push_str("\ncase,lyapunov,departs_f32,predicted_f32,departs_f64,predicted_f64,steps,escaped\n");
+        s.push_str(
+            "\ncase,lyapunov,departs_f32,predicted_f32,departs_f64,predicted_f64,steps,escaped\n",
+        );
         for o in &self.orbits {
             let p = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
             let k = |v: Option<usize>| v.map_or(String::new(), |v| v.to_string());
@@ -486,7 +501,9 @@ impl Results {
                 frac(d, Engine::Bla)
             );
         }
-        s.push_str("\ntable,digits_f32,digits_f64,digits_mpfr,digits_f64_vs_mpfr,steps_f64,steps_mpfr\n");
+        s.push_str(
+            "\ntable,digits_f32,digits_f64,digits_mpfr,digits_f64_vs_mpfr,steps_f64,steps_mpfr\n",
+        );
         for f in &self.fixed_points {
             let _ = writeln!(
                 s,
