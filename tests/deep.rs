@@ -250,18 +250,10 @@ fn mann_1e60_rebases_onto_critical_point_references() {
         prep.stats()
     );
     // Its boundary points found this way sit between two slowly escaping levels (counts
-    // max_iter − 1 and max_iter), where BLA's ε-sized errors move about a tenth of the pixels
-    // by one count: perturbation is checked here, BLA's rate is printed (an open question,
-    // see docs/benchmarks.md).
-    let truth = render(&s, Engine::Mpfr);
-    let pert = render(&s, Engine::Perturbation);
-    assert!(disagreement(&truth, &pert) <= 0.005);
-    let bla = render(&s, Engine::Bla);
-    eprintln!(
-        "mann a=0.6 n=2 r=1e-60: perturbation {:.3} %, bla {:.3} % differ from mpfr",
-        100.0 * disagreement(&truth, &pert),
-        100.0 * disagreement(&truth, &bla)
-    );
+    // max_iter − 1 and max_iter): there a BLA jump that skipped the escape test of a step where
+    // the reference passes just inside the escape radius moved a tenth of the pixels by one
+    // count, until jumps were kept off such steps (`Bla::x2_max`).
+    cross_validate("mann a=0.6 n=2 r=1e-60", &s, 2);
 }
 
 #[test]

@@ -101,7 +101,7 @@ pub struct RunArgs {
     /// Report the kernel, threads, timing and throughput.
     #[arg(long, short = 'v')]
     pub verbose: bool,
-    /// auto (f64 while it resolves the pixels, bla deeper), f64, perturbation, bla, or mpfr
+    /// auto (f64 down to a radius of 2^-36 of the coordinates, bla deeper), f64, perturbation, bla, or mpfr
     /// (direct per-pixel MPFR: the slow ground truth).
     #[arg(long, default_value = "auto", value_parser = parse_engine)]
     pub engine: Engine,

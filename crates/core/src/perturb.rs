@@ -227,6 +227,12 @@ pub struct Bla {
     pub r2_f64: f64,
     /// `A` and `B` in `f64` when both are finite there, for deltas that live in `f64`.
     pub ab_f64: Option<(Cx<f64>, Cx<f64>)>,
+    /// The largest `|X_l|²` of the reference over the indices the entry covers. A jump skips
+    /// the escape tests of those indices, so it is only taken where no pixel within the radius
+    /// can have escaped: inside the radius `|δ_l| ≤ 2ε|X_l|` at every covered index (every
+    /// scheme step starts with `T(x)`, whose input the radius holds within `2ε/(n−1)·|X|`), so
+    /// `x2_max·(1 + 3ε)² < R²` rules an escape out (see [`BlaTable::jump_guard`]).
+    pub x2_max: f64,
 }
 
 impl Bla {
@@ -256,11 +262,12 @@ impl Bla {
             b,
             if r2 < self.r { r2 } else { self.r },
             self.len + next.len,
+            self.x2_max.max(next.x2_max),
         )
     }
 
     /// An entry with its `f64` copies filled in.
-    pub fn new(a: Cx<Fx>, b: Cx<Fx>, r: Fx, len: u32) -> Bla {
+    pub fn new(a: Cx<Fx>, b: Cx<Fx>, r: Fx, len: u32, x2_max: f64) -> Bla {
         let (af, bf) = (a.to_f64(), b.to_f64());
         let finite = [af.0, af.1, bf.0, bf.1].iter().all(|v| v.is_finite());
         let rf = r.to_f64();
@@ -271,6 +278,7 @@ impl Bla {
             len,
             r2_f64: rf * rf,
             ab_f64: finite.then(|| (Cx::new(af.0, af.1), Cx::new(bf.0, bf.1))),
+            x2_max,
         }
     }
 
@@ -420,11 +428,13 @@ impl BlaTable {
                         };
                         m.a[Reg::X as usize] = Cx::from_f64(1.0, 0.0, &());
                         S::step(&mut m);
+                        let (xr, xi) = r.x.to_f64();
                         Bla::new(
                             m.a[Reg::X as usize],
                             m.b[Reg::X as usize],
                             m.r.unwrap_or(Fx::ZERO),
                             1,
+                            xr * xr + xi * xi,
                         )
                     })
                     .collect()
@@ -441,6 +451,14 @@ impl BlaTable {
             levels.push(next);
         }
         BlaTable { levels }
+    }
+
+    /// The bound on an entry's [`Bla::x2_max`] below which a jump cannot skip an escape, for
+    /// a pixel whose squared escape radius is `bail_sq` (with a margin for the rounding of the
+    /// stored `|X|²`).
+    pub fn jump_guard(bail_sq: f64, epsilon: f64) -> f64 {
+        // (2ε from the radius, plus ε for the terms the linear delta neglects.)
+        bail_sq / ((1.0 + 3.0 * epsilon).powi(2) * (1.0 + 1e-9))
     }
 
     /// The longest entry that starts at reference index `m`, ends by index `end` and is valid
@@ -779,6 +797,34 @@ mod tests {
             assert!((b.0 - db.0).abs() + (b.1 - db.1).abs() < 1e-12, "{kind}");
             assert!(t.levels[0][0].r > Fx::ZERO);
         }
+    }
+
+    #[test]
+    fn merged_entries_know_the_largest_orbit_point_they_skip() {
+        let p = params(SchemeKind::Ishikawa, 2);
+        let refs = reference(&p, (-0.2, 0.1), (0.3, -0.2), 16);
+        let fx = to_fx(&refs);
+        let set = BlaSettings {
+            epsilon: 1e-10,
+            dc_max: Fx::ZERO,
+            mandelbrot: true,
+        };
+        let t = BlaTable::build(&p, &fx, &set);
+        let x2 = |m: usize| {
+            let x = refs[m].x;
+            x.re * x.re + x.im * x.im
+        };
+        for (level, entries) in t.levels.iter().enumerate() {
+            for (i, e) in entries.iter().enumerate() {
+                let span = (i << level)..((i + 1) << level);
+                let want = span.map(x2).fold(0.0, f64::max);
+                assert_eq!(e.x2_max, want, "level {level} entry {i}");
+            }
+        }
+        // A pixel whose escape radius the largest skipped point nearly reaches cannot jump.
+        let top = &t.levels[2][0];
+        assert!(top.x2_max < BlaTable::jump_guard(top.x2_max * 1.01, 1e-10));
+        assert!(top.x2_max >= BlaTable::jump_guard(top.x2_max * (1.0 + 1e-12), 1e-10));
     }
 
     #[test]

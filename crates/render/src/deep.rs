@@ -40,7 +40,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 /// Which engine renders the pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Engine {
-    /// `f64` where it resolves the pixels, BLA otherwise.
+    /// `f64` where its counts can be trusted, BLA otherwise.
     Auto,
     /// The direct `f64` SIMD engine.
     F64,
@@ -71,10 +71,11 @@ impl Engine {
         }
     }
 
-    /// The engine `auto` means for `spec`: `f64` while it resolves the pixels, BLA deeper.
+    /// The engine `auto` means for `spec`: `f64` while its counts can be trusted
+    /// ([`crate::View::f64_accurate`]), BLA deeper.
     pub fn resolve(self, spec: &RenderSpec) -> Engine {
         match self {
-            Engine::Auto if spec.view.f64_resolves() => Engine::F64,
+            Engine::Auto if spec.view.f64_accurate() => Engine::F64,
             Engine::Auto => Engine::Bla,
             e => e,
         }
@@ -812,6 +813,7 @@ fn run<S: Scheme, R: Num>(
     let mut table = p.refs[j].table.as_ref().filter(|_| use_bla);
     let mut gains = &p.refs[j].gains[..];
     let settle_check = R::from_f64(SETTLE_CHECK_SQ, &());
+    let jump_guard = BlaTable::jump_guard(bail_sq, p.opts.bla_epsilon);
     let (mut x, mut d) = (Cx::<R>::zero(&()), Cx::<R>::zero(&()));
     let (mut nx, mut nd, mut t) = (R::zero(&()), R::zero(&()), R::zero(&()));
     // Every call makes at least one step before handing back, so events cannot ping-pong.
@@ -904,7 +906,7 @@ fn run<S: Scheme, R: Num>(
             && let Some(tab) = table
         {
             let end = (orbit.len() - 1).min(m + (max_iter - k) as usize);
-            tab.lookup(m, end, |b| R::within(nd, b))
+            tab.lookup(m, end, |b| b.x2_max < jump_guard && R::within(nd, b))
         } else {
             None
         };

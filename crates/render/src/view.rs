@@ -31,6 +31,10 @@ pub struct View {
     pub height: u32,
 }
 
+/// Smallest radius, relative to the coordinates' scale, at which `--engine auto` renders in
+/// `f64` (2^-36, about 1.5e-11; see [`View::f64_accurate`]).
+pub const F64_MIN_DEPTH: f64 = 1.0 / (1u64 << 36) as f64;
+
 /// Largest side accepted.
 pub const MAX_SIDE: u32 = 1 << 20;
 /// Bytes a render holds per pixel: counts (4), smooth values (4), RGB (3), the PNG or NPY
@@ -97,6 +101,21 @@ impl View {
     /// The `f64` engine resolves this view's pixels (see [`View::validate`]).
     pub fn f64_resolves(&self) -> bool {
         self.validate_f64().is_ok()
+    }
+
+    /// The `f64` engine's counts can be trusted here: its pixels resolve, and the radius is at
+    /// least [`F64_MIN_DEPTH`] of the coordinates' scale. Resolving the pixels is not enough:
+    /// a view of radius `r` shows features of size `~r`, whose orbits amplify a rounding error
+    /// of `2^-53` of the scale by `~scale/r`, so deep views in `f64` change counts even where
+    /// neighbouring pixels are distinct (`jungck bench`: above 1 % of the pixels from about
+    /// 1e-13 on, 0.2 % at 1e-12; the 4x2 check of the 1e14 benchmark view, 5 of 8 pixels).
+    pub fn f64_accurate(&self) -> bool {
+        if !self.f64_resolves() {
+            return false;
+        }
+        let r = f64::from_decimal(&self.radius, &());
+        let (cr, ci) = self.center_f64();
+        r >= cr.abs().max(ci.abs()).max(1.0) * F64_MIN_DEPTH
     }
 
     /// Checks sides, radius and memory (`limit` bytes) for the `f64` engine.
@@ -218,4 +237,32 @@ pub fn default_memory_limit() -> u64 {
         })
         .map(|kib| kib * 1024 / 2)
         .unwrap_or(4 << 30)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn view(radius: &str, side: u32) -> View {
+        View {
+            center: "-1.75+0.01i".parse().unwrap(),
+            radius: radius.parse().unwrap(),
+            width: side,
+            height: side,
+        }
+    }
+
+    #[test]
+    fn f64_counts_are_trusted_only_well_above_its_resolution() {
+        // A tiny image at 1e-13: its pixels are distinct in f64, yet f64 counts are not to be
+        // trusted there (the benchmark's 1e14 view at 4x2 pixels changed 5 of 8 counts).
+        let deep = view("1e-13", 2);
+        assert!(deep.f64_resolves());
+        assert!(!deep.f64_accurate());
+        assert!(view("1e-9", 2).f64_accurate());
+        // Pixels too close for f64 are never accurate, whatever the radius.
+        assert!(!view("1e-9", 1 << 20).f64_accurate());
+        let limit = 4u64 << 30;
+        assert!(deep.validate(limit).is_ok(), "--engine f64 stays allowed");
+    }
 }

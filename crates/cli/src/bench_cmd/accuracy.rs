@@ -129,7 +129,8 @@ pub fn orbit_agreement(case: &OrbitCase, max_steps: usize) -> OrbitRow {
 #[derive(Clone, Debug)]
 pub struct DepthRow {
     pub view: String,
-    pub radius: Decimal,
+    /// The radius as written in the plan (`1e-20`).
+    pub radius: String,
     /// log10 of the radius, for plots.
     pub log10_radius: f64,
     /// Distinct counts of the MPFR image.
@@ -160,7 +161,7 @@ pub fn depth_study(
         rows.push(DepthRow {
             view: view.name.clone(),
             log10_radius: radius.order().map_or(0.0, |o| o as f64),
-            radius,
+            radius: r.to_string(),
             distinct: distinct(&truth),
             disagreement: dis,
         });

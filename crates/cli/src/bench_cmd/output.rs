@@ -58,7 +58,7 @@ impl Results {
                 let f64_fails = rows
                     .clone()
                     .find(|d| frac(d, Engine::F64) > FAILING)
-                    .map(|d| d.radius.to_string());
+                    .map(|d| d.radius.clone());
                 let deep = rows
                     .flat_map(|d| [frac(d, Engine::Perturbation), frac(d, Engine::Bla)])
                     .fold(0.0, f64::max);
@@ -135,7 +135,7 @@ impl Results {
                 }
                 json!({
                     "view": d.view,
-                    "radius": d.radius.to_string(),
+                    "radius": d.radius,
                     "distinct_counts": d.distinct,
                     "disagreement_with_mpfr": m,
                 })
@@ -291,7 +291,7 @@ impl Results {
         for d in &self.depth {
             let cells = [
                 d.view.clone(),
-                d.radius.to_string(),
+                d.radius.clone(),
                 d.distinct.to_string(),
                 format!("{:.1}%", 100.0 * frac(d, Engine::F64)),
                 format!("{:.1}%", 100.0 * frac(d, Engine::Perturbation)),
@@ -363,11 +363,7 @@ impl Results {
                 ),
             });
         }
-        for d in self
-            .depth
-            .iter()
-            .filter(|d| d.radius.to_string() == "1e-20")
-        {
+        for d in self.depth.iter().filter(|d| d.radius == "1e-20") {
             out.push(format!(
                 "At radius 1e-20 ({}): f64 differs from MPFR on {:.1}% of the pixels, \
                  perturbation on {:.1}%, BLA on {:.1}%.",
