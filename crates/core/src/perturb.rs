@@ -195,24 +195,9 @@ impl<R: Real> Ops for DeltaMachine<R> {
     }
 }
 
-/// `dst = w·a + (1−w)·b` on a register file (the deltas and the coefficients of the linear
-/// machine are both linear in the registers, so they share it).
 #[inline(always)]
 fn mix_regs<R: Real>(regs: &mut [Cx<R>; 5], wt: &Weights<R>, dst: Reg, w: W, a: Reg, b: Reg) {
-    let (wi, wc) = (&wt.w[w as usize], &wt.wc[w as usize]);
-    if dst == b {
-        let [d, a] = regs
-            .get_disjoint_mut([dst as usize, a as usize])
-            .expect("mix: dst must differ from a");
-        d.scale_assign(wc);
-        d.add_scaled(wi, a);
-    } else {
-        let [d, a, b] = regs
-            .get_disjoint_mut([dst as usize, a as usize, b as usize])
-            .expect("mix needs distinct registers");
-        d.assign_scaled(wc, b);
-        d.add_scaled(wi, a);
-    }
+    crate::scheme::mix_registers(regs, &wt.w[w as usize], &wt.wc[w as usize], dst, a, b);
 }
 
 /// A bilinear approximation of `len` steps from reference index `k`: for `|δx| < r`,
@@ -284,12 +269,21 @@ impl Bla {
 
     /// `δ ← A·δ + B·Δc`.
     pub fn apply(&self, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
-        let mut s = Scratch::new(&());
-        let mut t = self.b;
-        t.mul_assign(dc, &mut s);
-        delta.mul_assign(&self.a, &mut s);
-        delta.add_assign(&t);
+        affine_step(&self.a, &self.b, delta, dc);
     }
+}
+
+/// `δ ← A·δ + B·Δc` in any number type (the entries' `Fx` coefficients, or their `f64` copies
+/// for deltas that live in `f64`).
+#[inline(always)]
+pub fn affine_step<R: Real>(a: &Cx<R>, b: &Cx<R>, delta: &mut Cx<R>, dc: &Cx<R>) {
+    let ctx = delta.re.ctx();
+    let mut t = Cx::zero(&ctx);
+    t.assign_mul(b, dc);
+    let mut d = Cx::zero(&ctx);
+    d.assign_mul(a, delta);
+    d.add_assign(&t);
+    *delta = d;
 }
 
 fn abs(z: &Cx<Fx>) -> Fx {

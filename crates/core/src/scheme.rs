@@ -263,6 +263,32 @@ struct JungckS<R> {
     inv_s: Cx<R>,
 }
 
+/// `dst = w·a + (1−w)·b` on a register file (`wc = 1 − w`). Values, deltas and linear
+/// coefficients all mix linearly, so every [`Ops`] machine shares it.
+#[inline(always)]
+pub(crate) fn mix_registers<R: Real>(
+    regs: &mut [Cx<R>; 5],
+    wi: &R,
+    wc: &R,
+    dst: Reg,
+    a: Reg,
+    b: Reg,
+) {
+    if dst == b {
+        let [d, a] = regs
+            .get_disjoint_mut([dst as usize, a as usize])
+            .expect("mix: dst must differ from a");
+        d.scale_assign(wc);
+        d.add_scaled(wi, a);
+    } else {
+        let [d, a, b] = regs
+            .get_disjoint_mut([dst as usize, a as usize, b as usize])
+            .expect("mix needs distinct registers");
+        d.assign_scaled(wc, b);
+        d.add_scaled(wi, a);
+    }
+}
+
 /// The registers and constants of one scheme in one number type: everything a step needs, so
 /// that stepping allocates nothing. Clone one per thread.
 #[derive(Clone, Debug)]
@@ -469,22 +495,14 @@ impl<R: Real> Ops for Machine<R> {
     /// `dst = w·a + (1−w)·b`; `dst` may be `b`, never `a`.
     #[inline(always)]
     fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg) {
-        let (wi, wc) = (&self.w[w as usize], &self.wc[w as usize]);
-        if dst == b {
-            let [d, a] = self
-                .regs
-                .get_disjoint_mut([dst as usize, a as usize])
-                .expect("mix: dst must differ from a");
-            d.scale_assign(wc);
-            d.add_scaled(wi, a);
-        } else {
-            let [d, a, b] = self
-                .regs
-                .get_disjoint_mut([dst as usize, a as usize, b as usize])
-                .expect("mix needs distinct registers");
-            d.assign_scaled(wc, b);
-            d.add_scaled(wi, a);
-        }
+        mix_registers(
+            &mut self.regs,
+            &self.w[w as usize],
+            &self.wc[w as usize],
+            dst,
+            a,
+            b,
+        );
     }
 
     /// `dst = S(src) = s·src + t`.

@@ -24,7 +24,8 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
-    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, nucleus_offset, suffix_gains,
+    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, affine_step, nucleus_offset,
+    suffix_gains,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
@@ -489,11 +490,13 @@ impl Prepared {
     ) -> Result<bool, ViewError> {
         let totals = Totals::default();
         let this = &*self;
+        let rc = RowCtx::new(this);
         let done = run_batches(&this.spec, partial, ctl, |rows| {
             dispatch(
                 this.spec.params.kind,
                 Rows {
                     p: this,
+                    rc: &rc,
                     rows,
                     totals: &totals,
                 },
@@ -575,6 +578,8 @@ struct Totals {
 
 struct Rows<'a, 'b> {
     p: &'a Prepared,
+    /// Built once per render (not per row): what every pixel reads.
+    rc: &'a RowCtx<'a>,
     rows: Vec<Row<'b>>,
     totals: &'a Totals,
 }
@@ -582,14 +587,14 @@ struct Rows<'a, 'b> {
 impl WithScheme for Rows<'_, '_> {
     type Output = u64;
     fn run<S: Scheme>(self) -> u64 {
-        let (p, totals) = (self.p, self.totals);
+        let (p, rc, totals) = (self.p, self.rc, self.totals);
         self.rows
             .into_par_iter()
             .map(|(row, counts, smooth)| {
                 if p.opts.engine == Engine::Mpfr {
                     mpfr_row::<S>(p, row as u32, counts, smooth)
                 } else {
-                    deep_row::<S>(p, row as u32, counts, smooth, totals)
+                    deep_row::<S>(rc, row as u32, counts, smooth, totals)
                 }
             })
             .sum()
@@ -645,14 +650,7 @@ impl Num for f64 {
     #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>) {
         match &b.ab_f64 {
-            Some((a, bb)) => {
-                let mut t = Cx::new(0.0, 0.0);
-                t.assign_mul(bb, dc);
-                let mut d = Cx::new(0.0, 0.0);
-                d.assign_mul(a, delta);
-                d.add_assign(&t);
-                *delta = d;
-            }
+            Some((a, bb)) => affine_step(a, bb, delta, dc),
             None => {
                 let mut d = Cx::new(Fx::from(delta.re), Fx::from(delta.im));
                 b.apply(&mut d, dc_fx);
@@ -864,14 +862,16 @@ fn run<S: Scheme, R: Num>(
             d.norm_sqr_into(&mut t);
             let mut best = ((ended || t < nd) && t >= floors[0]).then_some((0, t));
             let glitch_main = p.main_is_critical && t < lim;
-            let mut glitch_crit = false;
+            let (mut glitch_crit, mut uncorrectable) = (false, false);
             for (i, c) in crit.iter().enumerate() {
                 d.assign_sub(&x, c);
                 d.norm_sqr_into(&mut t);
-                glitch_crit |= t < lim;
+                let glitch = t < lim;
+                glitch_crit |= glitch;
                 let allowed = t >= floors[i + 1];
-                // Too close to rebase precisely: a glitch only MPFR can settle.
-                glitch_crit |= t < lim && !allowed && p.opts.critical_references;
+                // A glitch with no reference to rebase onto, or too close to rebase precisely:
+                // only MPFR can settle it.
+                uncorrectable |= glitch && (!p.opts.critical_references || !allowed);
                 if p.opts.critical_references
                     && allowed
                     && (ended || t < nd)
@@ -880,11 +880,6 @@ fn run<S: Scheme, R: Num>(
                     best = Some((i + 1, t));
                 }
             }
-            let uncorrectable = crit.iter().enumerate().any(|(i, c)| {
-                d.assign_sub(&x, c);
-                d.norm_sqr_into(&mut t);
-                t < lim && (!p.opts.critical_references || t < floors[i + 1])
-            });
             if uncorrectable || ended && best.is_none() {
                 break 'pixel Exit::Glitch;
             }
@@ -1061,7 +1056,7 @@ fn finish<S: Scheme>(
 }
 
 fn deep_row<S: Scheme>(
-    p: &Prepared,
+    rc: &RowCtx,
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
@@ -1071,15 +1066,15 @@ fn deep_row<S: Scheme>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX-512F.
         crate::engine::KernelChoice::Avx512 => unsafe {
-            deep_row_avx512::<S>(p, row, counts, smooth, totals)
+            deep_row_avx512::<S>(rc, row, counts, smooth, totals)
         },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX2.
         crate::engine::KernelChoice::Avx2 => unsafe {
-            deep_row_avx2::<S>(p, row, counts, smooth, totals)
+            deep_row_avx2::<S>(rc, row, counts, smooth, totals)
         },
         crate::engine::KernelChoice::Portable => {
-            deep_row_lanes::<S, crate::lanes::Lanes<4>>(p, row, counts, smooth, totals)
+            deep_row_lanes::<S, crate::lanes::Lanes<4>>(rc, row, counts, smooth, totals)
         }
     }
 }
@@ -1087,25 +1082,25 @@ fn deep_row<S: Scheme>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn deep_row_avx512<S: Scheme>(
-    p: &Prepared,
+    rc: &RowCtx,
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
     totals: &Totals,
 ) -> u64 {
-    deep_row_lanes::<S, crate::lanes::x86::F64x8>(p, row, counts, smooth, totals)
+    deep_row_lanes::<S, crate::lanes::x86::F64x8>(rc, row, counts, smooth, totals)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn deep_row_avx2<S: Scheme>(
-    p: &Prepared,
+    rc: &RowCtx,
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
     totals: &Totals,
 ) -> u64 {
-    deep_row_lanes::<S, crate::lanes::x86::F64x4>(p, row, counts, smooth, totals)
+    deep_row_lanes::<S, crate::lanes::x86::F64x4>(rc, row, counts, smooth, totals)
 }
 
 /// Vector lanes hand a pixel to scalar code for BLA only where a jump of at least
@@ -1134,13 +1129,14 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 /// which lane or thread a pixel lands in.
 #[inline(always)]
 fn deep_row_lanes<S: Scheme, L: Simd>(
-    p: &Prepared,
+    rc: &RowCtx,
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
     totals: &Totals,
 ) -> u64 {
     const { assert!(L::LANES <= 8, "at most 8 lanes") };
+    let p = rc.p;
     let spec = &p.spec;
     let cf = p.c.to_f64();
     let mut m64 = Machine::<f64>::new(&spec.params, &Cx::new(cf.0, cf.1), &());
@@ -1149,7 +1145,6 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let zero = Cx::<f64>::zero(&());
     let dm64 = DeltaMachine::<f64>::new(&spec.params, &zero, &());
     let dmfx = DeltaMachine::<Fx>::new(&spec.params, &Cx::zero(&()), &());
-    let rc = RowCtx::new(p);
     let mut t = Tally::default();
     let mut steps = 0u64;
     let width = counts.len() as u32;
@@ -1228,7 +1223,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     }
                     None => break,
                 };
-                let e = drive::<S>(&rc, &mut slot.px, &mut slot.d64, &mut slot.dfx, vector);
+                let e = drive::<S>(rc, &mut slot.px, &mut slot.d64, &mut slot.dfx, vector);
                 if matches!(e, Exit::Handoff) {
                     let px = &slot.px;
                     delta = Cx::new(

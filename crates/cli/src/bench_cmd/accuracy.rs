@@ -73,9 +73,10 @@ impl OrbitRow {
     }
 }
 
-fn relative_error(x: (f64, f64), truth: (f64, f64)) -> f64 {
-    let e = (x.0 - truth.0).hypot(x.1 - truth.1);
-    e / truth.0.hypot(truth.1)
+/// `|x − truth| > tol·|truth|` (a non-finite `x`, an overflowed orbit, has departed too).
+fn departed(x: (f64, f64), truth: (f64, f64)) -> bool {
+    let e = (x.0 - truth.0).hypot(x.1 - truth.1) / truth.0.hypot(truth.1);
+    e.is_nan() || e > ORBIT_TOLERANCE
 }
 
 /// Runs one case for `max_steps` steps.
@@ -96,10 +97,10 @@ pub fn orbit_agreement(case: &OrbitCase, max_steps: usize) -> OrbitRow {
     for k in 0..max_steps {
         let t = truth.x().to_f64();
         let x32 = m32.x().to_f64();
-        if departs_f32.is_none() && !(relative_error(x32, t) <= ORBIT_TOLERANCE) {
+        if departs_f32.is_none() && departed(x32, t) {
             departs_f32 = Some(k);
         }
-        if departs_f64.is_none() && !(relative_error(m64.x().to_f64(), t) <= ORBIT_TOLERANCE) {
+        if departs_f64.is_none() && departed(m64.x().to_f64(), t) {
             departs_f64 = Some(k);
         }
         dual.set_x(&seed(&Cx::new(t.0, t.1), true));
