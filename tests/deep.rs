@@ -60,20 +60,11 @@ fn render(s: &RenderSpec, engine: Engine) -> Counts {
 }
 
 fn disagreement(a: &Counts, b: &Counts) -> f64 {
-    let d = a
-        .counts
-        .iter()
-        .zip(&b.counts)
-        .filter(|(x, y)| x != y)
-        .count();
-    d as f64 / a.counts.len() as f64
+    a.fraction_differing(b)
 }
 
 fn distinct(c: &Counts) -> usize {
-    let mut v = c.counts.clone();
-    v.sort_unstable();
-    v.dedup();
-    v.len()
+    c.distinct_counts()
 }
 
 /// Perturbation and BLA against direct MPFR: at most 0.5 % of the pixels may differ.

@@ -765,6 +765,16 @@ mod tests {
         }
     }
 
+    /// A table for a Mandelbrot reference with `ε = 1e-10` and no `Δc`.
+    fn small_table(p: &SchemeParams, fx: &[RefStep<Fx>]) -> BlaTable {
+        let set = BlaSettings {
+            epsilon: 1e-10,
+            dc_max: Fx::ZERO,
+            mandelbrot: true,
+        };
+        BlaTable::build(p, fx, &set)
+    }
+
     #[test]
     fn linear_coefficients_are_the_derivatives() {
         // A = ∂F/∂x and B = ∂F/∂c from dual numbers, for every scheme.
@@ -773,12 +783,7 @@ mod tests {
             let (c, x) = (Cx::new(-0.2, 0.1), Cx::new(0.3, -0.2));
             let refs = reference(&p, (c.re, c.im), (x.re, x.im), 2);
             let fx = to_fx(&refs);
-            let set = BlaSettings {
-                epsilon: 1e-10,
-                dc_max: Fx::ZERO,
-                mandelbrot: true,
-            };
-            let t = BlaTable::build(&p, &fx, &set);
+            let t = small_table(&p, &fx);
             let a = t.levels[0][0].a.to_f64();
             let b = t.levels[0][0].b.to_f64();
             let da = crate::poly::multiplier(&p, &c, &x, 1).to_f64();
@@ -798,12 +803,7 @@ mod tests {
         let p = params(SchemeKind::Ishikawa, 2);
         let refs = reference(&p, (-0.2, 0.1), (0.3, -0.2), 16);
         let fx = to_fx(&refs);
-        let set = BlaSettings {
-            epsilon: 1e-10,
-            dc_max: Fx::ZERO,
-            mandelbrot: true,
-        };
-        let t = BlaTable::build(&p, &fx, &set);
+        let t = small_table(&p, &fx);
         let x2 = |m: usize| {
             let x = refs[m].x;
             x.re * x.re + x.im * x.im

@@ -38,6 +38,28 @@ pub struct Counts {
     pub max_iter: u32,
 }
 
+impl Counts {
+    /// The fraction of pixels whose count differs from `other`'s (the measure every
+    /// engine-against-MPFR comparison quotes).
+    pub fn fraction_differing(&self, other: &Counts) -> f64 {
+        let differ = self
+            .counts
+            .iter()
+            .zip(&other.counts)
+            .filter(|(a, b)| a != b)
+            .count();
+        differ as f64 / self.counts.len().max(1) as f64
+    }
+
+    /// How many distinct counts the image has (a view whose pixels all agree proves nothing).
+    pub fn distinct_counts(&self) -> usize {
+        let mut v = self.counts.clone();
+        v.sort_unstable();
+        v.dedup();
+        v.len()
+    }
+}
+
 /// Everything the kernel needs, in `f64`.
 struct Kernel<'a> {
     spec: &'a RenderSpec,

@@ -3,7 +3,7 @@
 //! fraction of pixels whose count differs from direct MPFR as the view radius shrinks), and
 //! fixed points (digits of the iterated limit against the certified Newton value).
 
-use super::engines::{ENGINES, StudyView, disagreement, distinct, render_with};
+use super::engines::{ENGINES, StudyView, render_with};
 use anyhow::{Context, Result};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::{ComplexDecimal, Decimal};
@@ -157,13 +157,13 @@ pub fn depth_study(
             .with_context(|| format!("{} at radius {r}", view.name))?;
         let mut dis = Vec::new();
         for e in ENGINES.into_iter().filter(|&e| e != Engine::Mpfr) {
-            dis.push((e, disagreement(&truth, &render_with(&spec, e)?)));
+            dis.push((e, truth.fraction_differing(&render_with(&spec, e)?)));
         }
         rows.push(DepthRow {
             view: view.name.clone(),
             log10_radius: radius.order().map_or(0.0, |o| o as f64),
             radius: r.to_string(),
-            distinct: distinct(&truth),
+            distinct: truth.distinct_counts(),
             disagreement: dis,
         });
     }

@@ -118,25 +118,6 @@ pub fn render_with(spec: &RenderSpec, engine: Engine) -> Result<Counts> {
     }
 }
 
-/// The fraction of pixels whose counts differ.
-pub fn disagreement(a: &Counts, b: &Counts) -> f64 {
-    let differ = a
-        .counts
-        .iter()
-        .zip(&b.counts)
-        .filter(|(x, y)| x != y)
-        .count();
-    differ as f64 / a.counts.len().max(1) as f64
-}
-
-/// Distinct counts of an image (a view where all pixels agree proves nothing).
-pub fn distinct(c: &Counts) -> usize {
-    let mut v = c.counts.clone();
-    v.sort_unstable();
-    v.dedup();
-    v.len()
-}
-
 /// The four engines, in the order reported.
 pub const ENGINES: [Engine; 4] = [Engine::F64, Engine::Perturbation, Engine::Bla, Engine::Mpfr];
 
@@ -196,7 +177,7 @@ pub fn engine_throughput(
                 time,
                 pixels: out.counts.len() as u64,
                 pixel_iterations: out.counts.iter().map(|&c| u64::from(c)).sum(),
-                disagreement: disagreement(&truth, &out),
+                disagreement: truth.fraction_differing(&out),
             });
         }
     }

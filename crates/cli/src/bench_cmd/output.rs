@@ -182,9 +182,7 @@ impl Results {
     }
 
     fn cost_table(&self, md: bool) -> String {
-        let mut s = String::new();
         let t = self.plan.threads;
-        let sep = if md { " | " } else { "  " };
         let head = [
             "type".to_string(),
             "bits".into(),
@@ -195,16 +193,11 @@ impl Results {
             format!("ns/step {t} threads"),
             "× f64".into(),
         ];
-        let widths = [6, 5, 9, 2, 16, 7, 16, 8];
-        table_row(&mut s, md, sep, &head, &widths);
-        if md {
-            s.push_str(&format!("|{}\n", "---:|".repeat(head.len())));
-        }
-        for r in &self.cost {
+        let rows = self.cost.iter().map(|r| {
             let f64_ns = self
                 .ns(NumberType::F64, r.scheme.name(), r.n)
                 .unwrap_or(f64::NAN);
-            let cells = [
+            vec![
                 r.number_type.name().to_string(),
                 r.number_type.bits().to_string(),
                 r.scheme.name().to_string(),
@@ -213,41 +206,30 @@ impl Results {
                 format!("{:.0}%", 100.0 * r.one_thread.spread()),
                 format!("{:.2}", r.all_threads.median),
                 format!("{:.1}", r.one_thread.median / f64_ns),
-            ];
-            table_row(&mut s, md, sep, &cells, &widths);
-        }
-        s
+            ]
+        });
+        table(md, &head, &[6, 5, 9, 2, 16, 7, 16, 8], rows)
     }
 
     fn engine_table(&self, md: bool) -> String {
-        let mut s = String::new();
-        let sep = if md { " | " } else { "  " };
         let head = [
             "engine", "threads", "seconds", "Mpixel/s", "Giter/s", "≠ mpfr",
         ]
         .map(String::from);
-        let widths = [12, 7, 10, 9, 9, 8];
-        table_row(&mut s, md, sep, &head, &widths);
-        if md {
-            s.push_str(&format!("|{}\n", "---:|".repeat(head.len())));
-        }
-        for e in &self.engines {
-            let cells = [
+        let rows = self.engines.iter().map(|e| {
+            vec![
                 e.engine.name().to_string(),
                 e.threads.to_string(),
                 format!("{:.4}", e.time.median * 1e-9),
                 format!("{:.3}", e.pixels_per_s() * 1e-6),
                 format!("{:.3}", e.iterations_per_s() * 1e-9),
                 format!("{:.1}%", 100.0 * e.disagreement),
-            ];
-            table_row(&mut s, md, sep, &cells, &widths);
-        }
-        s
+            ]
+        });
+        table(md, &head, &[12, 7, 10, 9, 9, 8], rows)
     }
 
     fn orbit_table(&self, md: bool) -> String {
-        let mut s = String::new();
-        let sep = if md { " | " } else { "  " };
         let head = [
             "case",
             "λ",
@@ -258,14 +240,9 @@ impl Results {
             "steps",
         ]
         .map(String::from);
-        let widths = [26, 6, 11, 9, 11, 9, 6];
-        table_row(&mut s, md, sep, &head, &widths);
-        if md {
-            s.push_str(&format!("|{}\n", "---:|".repeat(head.len())));
-        }
         let p = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.0}"));
-        for o in &self.orbits {
-            let cells = [
+        let rows = self.orbits.iter().map(|o| {
+            vec![
                 o.case.name.clone(),
                 format!("{:.3}", o.lyapunov),
                 opt_text(o.departs_f32),
@@ -273,38 +250,27 @@ impl Results {
                 opt_text(o.departs_f64),
                 p(o.predicted(53)),
                 format!("{}{}", o.steps, if o.escaped { " (escaped)" } else { "" }),
-            ];
-            table_row(&mut s, md, sep, &cells, &widths);
-        }
-        s
+            ]
+        });
+        table(md, &head, &[26, 6, 11, 9, 11, 9, 6], rows)
     }
 
     fn depth_table(&self, md: bool) -> String {
-        let mut s = String::new();
-        let sep = if md { " | " } else { "  " };
         let head = ["view", "radius", "counts", "f64", "perturbation", "bla"].map(String::from);
-        let widths = [40, 7, 6, 7, 12, 7];
-        table_row(&mut s, md, sep, &head, &widths);
-        if md {
-            s.push_str(&format!("|{}\n", "---:|".repeat(head.len())));
-        }
-        for d in &self.depth {
-            let cells = [
+        let rows = self.depth.iter().map(|d| {
+            vec![
                 d.view.clone(),
                 d.radius.clone(),
                 d.distinct.to_string(),
                 format!("{:.1}%", 100.0 * frac(d, Engine::F64)),
                 format!("{:.1}%", 100.0 * frac(d, Engine::Perturbation)),
                 format!("{:.1}%", 100.0 * frac(d, Engine::Bla)),
-            ];
-            table_row(&mut s, md, sep, &cells, &widths);
-        }
-        s
+            ]
+        });
+        table(md, &head, &[40, 7, 6, 7, 12, 7], rows)
     }
 
     fn fixed_table(&self, md: bool) -> String {
-        let mut s = String::new();
-        let sep = if md { " | " } else { "  " };
         let head = [
             "table".to_string(),
             "f32".into(),
@@ -314,13 +280,8 @@ impl Results {
             "steps f64".into(),
             "steps mpfr".into(),
         ];
-        let widths = [12, 5, 5, 9, 11, 9, 10];
-        table_row(&mut s, md, sep, &head, &widths);
-        if md {
-            s.push_str(&format!("|{}\n", "---:|".repeat(head.len())));
-        }
-        for f in &self.fixed_points {
-            let cells = [
+        let rows = self.fixed_points.iter().map(|f| {
+            vec![
                 f.table.to_string(),
                 format!("{:.1}", f.digits_f32),
                 format!("{:.1}", f.digits_f64),
@@ -328,10 +289,9 @@ impl Results {
                 format!("{:.1}", f.digits_f64_vs_mpfr),
                 f.steps_f64.to_string(),
                 f.steps_mpfr.to_string(),
-            ];
-            table_row(&mut s, md, sep, &cells, &widths);
-        }
-        s
+            ]
+        });
+        table(md, &head, &[12, 5, 5, 9, 11, 9, 10], rows)
     }
 
     fn findings(&self) -> Vec<String> {
@@ -692,22 +652,40 @@ fn frac(d: &DepthRow, e: Engine) -> f64 {
 }
 
 fn short(s: &str) -> String {
-    if s.len() > 40 {
-        format!("{}…", &s[..40])
+    if s.chars().count() > 40 {
+        format!("{}…", s.chars().take(40).collect::<String>())
     } else {
         s.to_string()
     }
 }
 
-fn table_row(s: &mut String, md: bool, sep: &str, cells: &[String], widths: &[usize]) {
+/// A table as markdown (`md`) or as right-aligned plain text in columns of `widths`.
+fn table(
+    md: bool,
+    head: &[String],
+    widths: &[usize],
+    rows: impl Iterator<Item = Vec<String>>,
+) -> String {
+    let mut s = String::new();
+    table_row(&mut s, md, head, widths);
     if md {
-        let _ = writeln!(s, "| {} |", cells.join(sep));
+        let _ = writeln!(s, "|{}", "---:|".repeat(head.len()));
+    }
+    for r in rows {
+        table_row(&mut s, md, &r, widths);
+    }
+    s
+}
+
+fn table_row(s: &mut String, md: bool, cells: &[String], widths: &[usize]) {
+    if md {
+        let _ = writeln!(s, "| {} |", cells.join(" | "));
     } else {
         let line: Vec<String> = cells
             .iter()
             .zip(widths)
             .map(|(c, w)| format!("{c:>w$}"))
             .collect();
-        let _ = writeln!(s, "{}", line.join(sep).trim_end());
+        let _ = writeln!(s, "{}", line.join("  ").trim_end());
     }
 }
