@@ -4,8 +4,9 @@
 //! Picard, Mann and Ishikawa (one, two and three `T` per step), n = 2, 3, 4, in f32, f64, `Fx`
 //! and MPFR at 53 to 16384 bits.
 //!
-//! Reported per step: the orbit of Table 1's start point is iterated `STEPS` times; the orbit
-//! converges, so the operands keep their size and the timing is stable.
+//! Reported per step: the orbit of Table 1's start point at `c = 0.1+0.1i` is iterated `STEPS`
+//! times; it converges to a fixed point off the real axis, so the operands keep their size and
+//! no component decays into the subnormals (as the imaginary part does for the paper's real c).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use jungck::core::complex::Cx;
@@ -18,7 +19,7 @@ use std::hint::black_box;
 const STEPS: u64 = 200;
 
 fn start<R: Real>(p: &SchemeParams, ctx: &R::Ctx) -> Machine<R> {
-    let c: ComplexDecimal = "0.1".parse().unwrap();
+    let c: ComplexDecimal = "0.1+0.1i".parse().unwrap();
     let z0: ComplexDecimal = "-0.3124999945+0.7942708667i".parse().unwrap();
     let mut m = Machine::new(p, &Cx::from_decimal(&c, ctx), ctx);
     m.set_x(&Cx::from_decimal(&z0, ctx));

@@ -1,8 +1,11 @@
 //! The cost of one scheme step in each number type: the one generic `Machine` of `core`,
-//! monomorphised per type and scheme, stepping the orbit of the paper's Table 1 start.
+//! monomorphised per type and scheme, stepping the orbit of the paper's Table 1 start at
+//! `c = 0.1+0.1i`.
 //!
-//! That orbit converges to an attracting fixed point, so the operands keep their size and the
-//! timing does not drift (no overflow, no subnormals, MPFR mantissas stay full).
+//! That orbit converges to an attracting fixed point off the real axis, so the operands keep
+//! their size and the timing does not drift: no overflow, MPFR mantissas stay full, and no
+//! component decays towards zero. (With the paper's real `c = 0.1` the imaginary part does,
+//! through the subnormals, which made f32 look 4× slower than f64 on short runs.)
 
 use super::timing::{Budget, Stats, measure, measure_parallel};
 use jungck_core::complex::Cx;
@@ -81,7 +84,7 @@ pub fn scheme_params(kind: SchemeKind, n: u32) -> SchemeParams {
 }
 
 fn start<R: Real>(p: &SchemeParams, ctx: &R::Ctx) -> Machine<R> {
-    let c: ComplexDecimal = "0.1".parse().expect("a decimal");
+    let c: ComplexDecimal = "0.1+0.1i".parse().expect("a decimal");
     let z0: ComplexDecimal = "-0.3124999945+0.7942708667i".parse().expect("a decimal");
     let mut m = Machine::new(p, &Cx::from_decimal(&c, ctx), ctx);
     m.set_x(&Cx::from_decimal(&z0, ctx));
@@ -162,7 +165,8 @@ mod tests {
 
     #[test]
     fn the_timed_orbits_stay_bounded_in_every_type() {
-        // A diverging orbit would time infinities or huge MPFR exponents, not steps.
+        // A diverging orbit would time infinities or huge MPFR exponents, not steps; a
+        // component decaying to zero would time subnormals or zeros.
         for scheme in SCHEMES {
             for n in DEGREES {
                 let p = scheme_params(scheme, n);
@@ -172,6 +176,10 @@ mod tests {
                 b.steps(scheme, 10_000);
                 assert!(!a.escaped() && !b.escaped(), "{scheme:?} n={n}");
                 assert!((a.x().re.to_f64() - b.x().re.to_f64()).abs() < 1e-5);
+                assert!(
+                    a.x().im.abs() > 1e-3 && a.x().re.abs() > 1e-3,
+                    "{scheme:?} n={n}"
+                );
             }
         }
     }

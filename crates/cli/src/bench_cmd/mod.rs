@@ -23,6 +23,8 @@ pub struct BenchArgs {
     /// Short samples, fewer radii and orbit steps: finishes in well under 30 s.
     #[arg(long)]
     pub quick: bool,
+    /// What standard output gets: tables, CSV sections, or one JSON object (its
+    /// "iteration_cost" list is the stable contract).
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
     /// Also write a markdown report, PNG plots, JSON and CSV into this folder (created if
