@@ -10,10 +10,13 @@
 //! Throughput is in scheme steps of the pixels (`Counts::iterations`, BLA-skipped steps not
 //! counted), so `Elements/s` is the steps actually computed per second.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
+use jungck::core::{Decimal, SchemeKind, SchemeParams};
 use jungck::render::deep::render_deep;
-use jungck::render::{DeepOptions, Engine, Plane, RenderSpec, View};
+use jungck::render::{DeepOptions, Engine, RenderSpec};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -26,20 +29,8 @@ fn spec(kind: SchemeKind, center: &str, radius: &str, w: u32, h: u32, it: u32) -
     } else {
         ("0.5", "0.5")
     };
-    RenderSpec {
-        params: SchemeParams::new(kind, 2, d(a), d(b), d("1")).unwrap(),
-        plane: Plane::Mandelbrot {
-            z0: ComplexDecimal::zero(),
-        },
-        view: View {
-            center: center.parse().unwrap(),
-            radius: radius.parse().unwrap(),
-            width: w,
-            height: h,
-        },
-        max_iter: it,
-        bailout: None,
-    }
+    let params = SchemeParams::new(kind, 2, d(a), d(b), d("1")).unwrap();
+    common::spec(&params, common::mandel(), center, radius, w, h, it)
 }
 
 fn run(s: &RenderSpec, engine: Engine) -> u64 {

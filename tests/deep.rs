@@ -7,45 +7,19 @@
 //! repelling fixed point, or a boundary point found by bisection in MPFR), and each test checks
 //! that the counts vary across the image before comparing them.
 
+mod common;
+
+use common::{mandel, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::points::{Class, fixed_points};
 use jungck::render::deep::{DeepError, Prepared, render_deep};
-use jungck::render::{Counts, DeepOptions, Engine, Plane, RenderSpec, View};
+use jungck::render::{Counts, DeepOptions, Engine, Plane, RenderSpec};
 
 const LIMIT: u64 = 4 << 30;
 
 fn params(kind: SchemeKind, n: u32, a: &str, b: &str) -> SchemeParams {
     let d = |s: &str| s.parse::<Decimal>().unwrap();
     SchemeParams::new(kind, n, d(a), d(b), d("1")).unwrap()
-}
-
-fn spec(
-    p: &SchemeParams,
-    plane: Plane,
-    center: &str,
-    radius: &str,
-    w: u32,
-    h: u32,
-    it: u32,
-) -> RenderSpec {
-    RenderSpec {
-        params: p.clone(),
-        plane,
-        view: View {
-            center: center.parse().unwrap(),
-            radius: radius.parse().unwrap(),
-            width: w,
-            height: h,
-        },
-        max_iter: it,
-        bailout: None,
-    }
-}
-
-fn mandel() -> Plane {
-    Plane::Mandelbrot {
-        z0: ComplexDecimal::zero(),
-    }
 }
 
 fn opts(engine: Engine) -> DeepOptions {

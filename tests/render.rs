@@ -1,44 +1,18 @@
 //! The f64 render engine against MPFR per pixel (the arbiter), against the scalar f64 machine
 //! bit for bit, and on the special cases of the seed notes.
 
+mod common;
+
+use common::{mandel, spec};
 use jungck::core::complex::Cx;
 use jungck::core::orbit::{OrbitOptions, Outcome, orbit};
 use jungck::core::real::Real;
-use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
+use jungck::core::{Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::Mpfr;
 use jungck::render::engine::count_scalar;
-use jungck::render::{EngineOptions, Isa, Plane, RenderSpec, View, render};
+use jungck::render::{EngineOptions, Isa, Plane, RenderSpec, render};
 
 const LIMIT: u64 = 1 << 30;
-
-fn spec(
-    params: SchemeParams,
-    plane: Plane,
-    center: &str,
-    radius: &str,
-    w: u32,
-    h: u32,
-    it: u32,
-) -> RenderSpec {
-    RenderSpec {
-        params,
-        plane,
-        view: View {
-            center: center.parse().unwrap(),
-            radius: radius.parse().unwrap(),
-            width: w,
-            height: h,
-        },
-        max_iter: it,
-        bailout: None,
-    }
-}
-
-fn mandel() -> Plane {
-    Plane::Mandelbrot {
-        z0: ComplexDecimal::zero(),
-    }
-}
 
 /// The contract's count of one pixel by MPFR at `bits`, from the identical f64 point.
 fn mpfr_count(s: &RenderSpec, point: (f64, f64), bits: u32) -> u32 {
@@ -80,10 +54,18 @@ fn mismatches(s: &RenderSpec) -> usize {
 fn counts_match_mpfr_per_pixel() {
     let ji = |n, a, b| SchemeParams::jungck_ishikawa(n, a, b).unwrap();
     let views = [
-        spec(ji(2, "0.5", "0.5"), mandel(), "-2.939", "3.37", 24, 18, 200),
-        spec(ji(3, "0.4", "0.6"), mandel(), "0", "2", 20, 16, 200),
         spec(
-            ji(2, "0.8", "0.4"),
+            &ji(2, "0.5", "0.5"),
+            mandel(),
+            "-2.939",
+            "3.37",
+            24,
+            18,
+            200,
+        ),
+        spec(&ji(3, "0.4", "0.6"), mandel(), "0", "2", 20, 16, 200),
+        spec(
+            &ji(2, "0.8", "0.4"),
             Plane::Julia {
                 c: "0.1".parse().unwrap(),
             },
@@ -94,7 +76,7 @@ fn counts_match_mpfr_per_pixel() {
             300,
         ),
         spec(
-            ji(4, "0.5", "0.5"),
+            &ji(4, "0.5", "0.5"),
             Plane::Julia {
                 c: "-0.2+0.3i".parse().unwrap(),
             },
@@ -121,7 +103,7 @@ fn the_false_corollary_pixel_stays_bounded() {
     // n = 2, α = β = ½, c = −5 is beyond R₀ = 4 yet the orbit of 0 is bounded: the engine must
     // iterate it (count = max_iter), as MPFR does.
     let s = spec(
-        SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap(),
+        &SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap(),
         mandel(),
         "-5",
         "0.001",
@@ -147,7 +129,7 @@ fn unit_weights_give_the_classical_mandelbrot_set_at_half_the_count() {
     )
     .unwrap();
     let picard = SchemeParams::new(SchemeKind::Picard, 2, one.clone(), one.clone(), one).unwrap();
-    let s = spec(ishikawa, mandel(), "-0.75", "1.3", 32, 24, 150);
+    let s = spec(&ishikawa, mandel(), "-0.75", "1.3", 32, 24, 150);
     let classic = RenderSpec {
         params: picard,
         max_iter: 300,
@@ -180,7 +162,7 @@ fn mann_n2_is_the_classical_map_in_disguise() {
         Decimal::one(),
     )
     .unwrap();
-    let s = spec(mann, mandel(), "0", "1.6", 32, 24, 400);
+    let s = spec(&mann, mandel(), "0", "1.6", 32, 24, 400);
     let counts = render(&s, EngineOptions::default(), LIMIT).unwrap();
     let mut disagree = 0;
     for row in 0..24 {
@@ -227,7 +209,7 @@ fn vector_engine_equals_the_scalar_machine_bit_for_bit() {
                     c: "-0.3+0.2i".parse().unwrap(),
                 },
             ] {
-                let s = spec(p.clone(), plane, "0.1-0.2i", "1.8", 37, 5, 120);
+                let s = spec(&p.clone(), plane, "0.1-0.2i", "1.8", 37, 5, 120);
                 let plain = EngineOptions {
                     detect_cycles: false,
                     ..EngineOptions::default()
