@@ -130,6 +130,32 @@ fn classical_set_past_1e1000_at_a_misiurewicz_point() {
 }
 
 #[test]
+fn a_minibrot_view_takes_one_period_of_its_nucleus_as_the_reference() {
+    // The public "1e14" benchmark view (a period-252 minibrot, max_iter 4036): the centre is
+    // replaced by the nucleus, whose orbit is computed for one period only, and every pixel
+    // that outlives it rebases at its end (these live 1.5 to 2.6 periods).
+    let p = params(SchemeKind::Picard, 2, "1", "1");
+    let s = spec(
+        &p,
+        mandel(),
+        "-1.759817130804847813610825010561798238244-0.01259331079974986538374663184326485845034i",
+        "2e-14",
+        32,
+        18,
+        4036,
+    );
+    let (counts, stats) = render_deep(&s, opts(Engine::Bla), LIMIT).unwrap();
+    let period = stats.nucleus_period.expect("the view's nucleus is found");
+    assert_eq!(stats.reference_steps, vec![period as usize]);
+    let long = counts.counts.iter().filter(|&&k| k > period).count();
+    assert!(
+        long * 2 > counts.counts.len(),
+        "only {long} pixels outlive a period"
+    );
+    cross_validate("picard 1e14 benchmark view at 32x18", &s, 50);
+}
+
+#[test]
 fn ishikawa_unit_weights_1e320() {
     // α = β = 1 is T∘T, for which c = i is a Misiurewicz point too.
     let p = params(SchemeKind::Ishikawa, 2, "1", "1");

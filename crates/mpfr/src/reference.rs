@@ -104,14 +104,15 @@ pub fn reference_orbit_until(
     let (mut f, mut x) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
     let mut escaped = false;
     let mut stopped = false;
+    let bail_f64 = m.bailout_sq().0.to_f64();
     for k in 0..=max_steps {
-        let xk = m.x().clone();
-        let (xf, xx) = (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(&xk));
+        let xk = m.x();
+        let (xf, xx) = (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(xk));
         if k > 0 {
             stopped = stop(x.last().expect("k > 0"), &xx);
         }
-        if k == max_steps || stopped || m.escaped() {
-            escaped = !stopped && (k < max_steps || m.escaped());
+        if k == max_steps || stopped || escapes(&mut m, xf, bail_f64) {
+            escaped = !stopped && (k < max_steps || escapes(&mut m, xf, bail_f64));
             f.push(RefStep {
                 x: xf,
                 stages: [zero_f, zero_f],
@@ -142,6 +143,25 @@ pub fn reference_orbit_until(
         escaped,
         bits,
     })
+}
+
+/// `m.escaped()`, decided from `xf` (`x` rounded to `f64`) wherever that is certain: the
+/// rounded `|x|²` is within `2^-50` of the true one (a part too small for `f64` adds nothing
+/// that matters against a bailout above `1e-200`; one too large makes it infinite), so
+/// only a norm that close to the bailout (or not finite) pays for the exact test. That test is
+/// two full-precision squarings per step, as much as a Picard step itself.
+fn escapes(m: &mut Machine<Mpfr>, xf: Cx<f64>, bail_sq: f64) -> bool {
+    const MARGIN: f64 = 1.0 / (1u64 << 40) as f64;
+    let n = xf.re * xf.re + xf.im * xf.im;
+    if n.is_finite() && bail_sq.is_finite() && bail_sq > 1e-200 {
+        if n > bail_sq * (1.0 + MARGIN) {
+            return true;
+        }
+        if n < bail_sq * (1.0 - MARGIN) {
+            return false;
+        }
+    }
+    m.escaped()
 }
 
 /// Bits a deep view needs: enough to resolve `2^-GUARD_BITS` of a pixel (`2·radius/height`)
@@ -178,6 +198,45 @@ mod tests {
         assert!((3300..3500).contains(&bits), "{bits}");
         let shallow = view_bits(&"0".parse().unwrap(), &"2".parse().unwrap(), 100);
         assert!(shallow < 110, "{shallow}");
+    }
+
+    #[test]
+    fn the_fast_escape_test_agrees_with_the_exact_one_at_the_bailout() {
+        // Starts on the escape radius R (α = β = ½: a little above 4), above and below it by
+        // far less than f64 resolves, and plain ones.
+        let p = SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap();
+        let bits = 300;
+        let c = Cx::new(Mpfr::from_f64(-0.1, &bits), Mpfr::from_f64(0.0, &bits));
+        let tiny = Mpfr::from_decimal(&"1e-80".parse().unwrap(), &bits);
+        let radius = || {
+            let m = Machine::<Mpfr>::new(&p, &c, &bits);
+            Mpfr(m.bailout_sq().0.clone().sqrt())
+        };
+        let (mut above, mut below) = (radius(), radius());
+        above.0 += &tiny.0;
+        below.0 -= &tiny.0;
+        let mut lengths = Vec::new();
+        for x0 in [
+            radius(),
+            above,
+            below,
+            Mpfr::from_f64(5.0, &bits),
+            Mpfr::from_f64(0.3, &bits),
+        ] {
+            let x0 = Cx::new(x0, Mpfr::from_f64(0.0, &bits));
+            let mut m = Machine::<Mpfr>::new(&p, &c, &bits);
+            m.set_x(&x0);
+            let mut k = 0;
+            while k < 40 && !m.escaped() {
+                m.steps(p.kind, 1);
+                k += 1;
+            }
+            let o = reference_orbit(&p, &c, &x0, 40, None, None).unwrap();
+            assert_eq!((o.len(), o.escaped), (k, k < 40));
+            lengths.push(k);
+        }
+        assert_eq!(lengths[1], 0, "just above the bailout escapes at once");
+        assert!(lengths[0] > 0 && lengths[2] > 0, "{lengths:?}");
     }
 
     #[test]

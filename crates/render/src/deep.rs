@@ -298,28 +298,9 @@ impl Prepared {
         let (w, h) = (f64::from(spec.view.width), f64::from(spec.view.height));
         let mut half_diag = step;
         half_diag.mul_assign(&Fx::from(0.5 * (w * w + h * h).sqrt() + 1.0));
-        let orbit = |c: &Cx<Mpfr>, s: &Cx<Mpfr>| {
-            reference_orbit(
-                &spec.params,
-                c,
-                s,
-                spec.max_iter,
-                spec.bailout.as_ref(),
-                cancel,
-            )
-            .ok_or(DeepError::Cancelled)
-        };
-        let main_start_ref = main_start;
-        let orbit_len = |c: &Cx<Mpfr>, len: u32| {
-            reference_orbit(
-                &spec.params,
-                c,
-                main_start_ref,
-                len,
-                spec.bailout.as_ref(),
-                cancel,
-            )
-            .ok_or(DeepError::Cancelled)
+        let orbit = |c: &Cx<Mpfr>, s: &Cx<Mpfr>, len: u32| {
+            reference_orbit(&spec.params, c, s, len, spec.bailout.as_ref(), cancel)
+                .ok_or(DeepError::Cancelled)
         };
         let (mut main, mut ref_c, mut shift, mut nucleus) =
             (None, c.clone(), Cx::new(Fx::ZERO, Fx::ZERO), None);
@@ -327,8 +308,8 @@ impl Prepared {
             // A centre that escapes before max_iter makes a short reference: every pixel that
             // lives longer must rebase and run without BLA past its end. The nucleus of the
             // minibrot the view is about never escapes. Its period shows while the centre's
-            // orbit is computed (the ball method), Newton by perturbation finds it, and each
-            // round from the corrected point's own orbit adds ~50 bits.
+            // orbit is computed (the ball method), and Newton by perturbation finds it to about
+            // 2^-50 of the half-diagonal (math.md §8.5).
             let mut det = PeriodDetector::new(&spec.params, half_diag);
             let centre = reference_orbit_until(
                 &spec.params,
@@ -342,42 +323,29 @@ impl Prepared {
             .ok_or(DeepError::Cancelled)?;
             let period = (!centre.escaped && centre.len() < spec.max_iter as usize)
                 .then_some(centre.len() as u32);
-            let mut found = None;
-            if let Some(period) = period {
-                let (mut cn, mut part, mut total) =
-                    (c.clone(), centre.fx.clone(), Cx::new(Fx::ZERO, Fx::ZERO));
-                let mut rho = half_diag;
-                let mut goal = half_diag;
-                goal.mul_assign(&Fx::from(2f64.powi(-140)));
-                for round in 0..4 {
-                    let Some(u) = nucleus_offset(&spec.params, &part, period, rho) else {
-                        break;
-                    };
-                    cn.add_assign(&Cx::new(from_fx(u.re, bits), from_fx(u.im, bits)));
-                    total.add_assign(&u);
-                    let mut un = Fx::ZERO;
-                    u.abs_into(&mut un);
-                    found = Some((cn.clone(), total));
-                    if un <= goal || round == 3 {
-                        break;
-                    }
-                    rho = un;
-                    rho.mul_assign(&Fx::from(4.0));
-                    part = orbit_len(&cn, period)?.fx;
-                }
-            }
-            if let Some((cn, u)) = found {
-                main = Some(orbit(&cn, main_start)?);
+            let found = period.and_then(|period| {
+                let u = nucleus_offset(&spec.params, &centre.fx, period, half_diag)?;
+                let mut cn = c.clone();
+                cn.add_assign(&Cx::new(from_fx(u.re, bits), from_fx(u.im, bits)));
+                Some((cn, u, period))
+            });
+            if let Some((cn, u, period)) = found {
+                // One period is the whole reference: at its end `X_p ≈ z0`, the start, and
+                // every pixel rebases there (any orbit at the same `c` is a valid reference), so
+                // the orbit need not stay periodic to max_iter, nor the nucleus be exact. An
+                // error `e` only leaves `|X_p − z0| ≈ |dX_p/dc|·e`, far below the pixels' own
+                // `|δ_p| ≈ |dX_p/dc|·|Δc|` for `e ≈ 2^-50ρ`.
+                main = Some(orbit(&cn, main_start, period)?);
                 ref_c = cn;
                 shift = u;
-                nucleus = period;
+                nucleus = Some(period);
             } else if centre.escaped || centre.len() == spec.max_iter as usize {
                 main = Some(centre);
             } else {
-                main = Some(orbit(&c, main_start)?);
+                main = Some(orbit(&c, main_start, spec.max_iter)?);
             }
         } else if with_refs {
-            main = Some(orbit(&c, main_start)?);
+            main = Some(orbit(&c, main_start, spec.max_iter)?);
         }
         let dc_max = if mandelbrot {
             let mut d = Fx::ZERO;
@@ -397,7 +365,7 @@ impl Prepared {
                 .par_iter()
                 .map(|p| {
                     let s = Cx::new(Mpfr::from_f64(p.re, &bits), Mpfr::from_f64(p.im, &bits));
-                    orbit(&ref_c, &s)
+                    orbit(&ref_c, &s, spec.max_iter)
                 })
                 .collect::<Result<_, _>>()?
         } else {
