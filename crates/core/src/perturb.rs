@@ -388,6 +388,39 @@ pub struct BlaSettings {
 #[derive(Clone, Debug)]
 pub struct BlaTable {
     pub levels: Vec<Vec<Bla>>,
+    /// What the lookup tests, grouped by start index: for every even `m ≥ 2` the rungs of the
+    /// entries starting there, levels `1 ..= top(m)` in order (see [`BlaTable::rungs_at`]).
+    /// One lookup reads one or two cache lines here, then the one entry it takes; climbing the
+    /// levels themselves touched a line per level in tables of tens of MB (a quarter of the
+    /// scalar pixel time went to those misses on the `1e50` view).
+    rungs: Vec<Rung>,
+}
+
+/// The part of an entry a lookup tests: its radius squared (in `f64`, 0 where that
+/// underflows, and in `Fx`) and [`Bla::x2_max`].
+#[derive(Clone, Copy, Debug)]
+pub struct Rung {
+    pub r2_f64: f64,
+    pub x2_max: f64,
+    pub r2: Fx,
+}
+
+impl Rung {
+    const NEVER: Rung = Rung {
+        r2_f64: 0.0,
+        x2_max: f64::INFINITY,
+        r2: Fx::ZERO,
+    };
+
+    fn of(b: &Bla) -> Rung {
+        let mut r2 = b.r;
+        r2.mul_assign(&b.r);
+        Rung {
+            r2_f64: b.r2_f64,
+            x2_max: b.x2_max,
+            r2,
+        }
+    }
 }
 
 impl BlaTable {
@@ -444,7 +477,45 @@ impl BlaTable {
                 .collect();
             levels.push(next);
         }
-        BlaTable { levels }
+        let top = levels.len().saturating_sub(1);
+        let mut rungs = Vec::new();
+        for m in (2..steps).step_by(2) {
+            debug_assert_eq!(rungs.len(), Self::rung_offset(m, top));
+            let t = (m.trailing_zeros() as usize).min(top);
+            // (An entry that would run past the end does not exist; its rung never passes.)
+            rungs.extend((1..=t).map(|j| match levels[j].get(m >> j) {
+                Some(b) => Rung::of(b),
+                None => Rung::NEVER,
+            }));
+        }
+        BlaTable { levels, rungs }
+    }
+
+    /// Where the rungs of start `m` (even, ≥ 2) begin when levels go up to `top`: start `2i`
+    /// has `min(1 + v₂(i), top)` of them, and `Σ_{i≤q} min(1 + v₂(i), top) = Σ_{k<top} ⌊q/2^k⌋
+    /// = (2q − popcount q) − (2(q≫top) − popcount(q≫top))`.
+    #[inline(always)]
+    fn rung_offset(m: usize, top: usize) -> usize {
+        let q = m / 2 - 1;
+        let all = |q: usize| 2 * q - q.count_ones() as usize;
+        all(q)
+            - if top < usize::BITS as usize {
+                all(q >> top)
+            } else {
+                0
+            }
+    }
+
+    /// The rungs of the entries that start at `m`: levels `1 ..= min(tz(m), top)`.
+    #[inline(always)]
+    pub fn rungs_at(&self, m: usize) -> &[Rung] {
+        if m < 2 || m & 1 == 1 || self.levels.len() < 2 {
+            return &[];
+        }
+        let top = self.levels.len() - 1;
+        let t = (m.trailing_zeros() as usize).min(top);
+        let off = Self::rung_offset(m, top);
+        self.rungs.get(off..off + t).unwrap_or(&[])
     }
 
     /// The bound on an entry's [`Bla::x2_max`] below which a jump cannot skip an escape, for
@@ -456,27 +527,19 @@ impl BlaTable {
     }
 
     /// The longest entry that starts at reference index `m`, ends by index `end` and is valid
-    /// (`within`: `|δ| < r`). A merged entry's radius is at most its first half's, so the
-    /// search climbs from level 1 and stops at the first level that fails. Level 0 is never
-    /// used: a single step is done exactly instead.
+    /// (`within` its rung: `|δ| < r`, and no escape skipped). A merged entry's radius is at
+    /// most its first half's, so the search climbs from level 1 and stops at the first level
+    /// that fails. Level 0 is never used: a single step is done exactly instead.
     #[inline(always)]
-    pub fn lookup(&self, m: usize, end: usize, within: impl Fn(&Bla) -> bool) -> Option<&Bla> {
-        if m == 0 {
-            return None;
-        }
-        let top = (m.trailing_zeros() as usize).min(self.levels.len() - 1);
-        let mut found = None;
-        for j in 1..=top {
-            if m + (1 << j) > end {
+    pub fn lookup(&self, m: usize, end: usize, within: impl Fn(&Rung) -> bool) -> Option<&Bla> {
+        let mut found = 0;
+        for (i, r) in self.rungs_at(m).iter().enumerate() {
+            if m + (2 << i) > end || !within(r) {
                 break;
             }
-            let b = &self.levels[j][m >> j];
-            if !within(b) {
-                break;
-            }
-            found = Some(b);
+            found = i + 1;
         }
-        found
+        (found > 0).then(|| &self.levels[found][m >> found])
     }
 }
 
@@ -795,6 +858,46 @@ mod tests {
             assert!((a.0 - da.0).abs() + (a.1 - da.1).abs() < 1e-12, "{kind}");
             assert!((b.0 - db.0).abs() + (b.1 - db.1).abs() < 1e-12, "{kind}");
             assert!(t.levels[0][0].r > Fx::ZERO);
+        }
+    }
+
+    #[test]
+    fn the_rungs_of_every_start_are_its_entries_in_level_order() {
+        let p = params(SchemeKind::Picard, 2);
+        for len in [2, 3, 5, 16, 17, 37, 64, 100] {
+            let refs = reference(&p, (-0.2, 0.1), (0.0, 0.0), len);
+            let t = small_table(&p, &to_fx(&refs));
+            let top = t.levels.len() - 1;
+            for m in 0..len + 3 {
+                let got = t.rungs_at(m);
+                let want: Vec<(f64, f64)> = if m < 2 || m % 2 == 1 {
+                    Vec::new()
+                } else {
+                    (1..=(m.trailing_zeros() as usize).min(top))
+                        .take_while(|&j| m >> j < t.levels[j].len())
+                        .map(|j| (t.levels[j][m >> j].r2_f64, t.levels[j][m >> j].x2_max))
+                        .collect()
+                };
+                let have: Vec<(f64, f64)> = got
+                    .iter()
+                    .filter(|r| r.x2_max.is_finite())
+                    .map(|r| (r.r2_f64, r.x2_max))
+                    .collect();
+                assert_eq!(have, want, "orbit of {len} steps, start {m}");
+                // The lookup takes the longest entry whose rung and all below it pass.
+                for limit in [0.0, 1e-12, 1e-6, 1.0] {
+                    let found = t.lookup(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
+                    let climb = want.iter().take_while(|(r2, _)| *r2 > limit).count();
+                    let climb = (1..=climb)
+                        .rev()
+                        .find(|&j| m + (1 << j) <= len)
+                        .unwrap_or(0);
+                    assert_eq!(
+                        found.map_or(0, |b| b.len),
+                        if climb > 0 { 1 << climb } else { 0 }
+                    );
+                }
+            }
         }
     }
 

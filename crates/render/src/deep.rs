@@ -24,8 +24,8 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
-    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, affine_step, nucleus_offset,
-    suffix_gains,
+    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, Rung, affine_step,
+    nucleus_offset, suffix_gains,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
@@ -578,7 +578,7 @@ trait Num: Real<Ctx = ()> + Copy {
     fn of_fx(v: Fx) -> Self;
     fn fx(self) -> Fx;
     /// `|δ|² < r²` of a table entry.
-    fn within(nd: Self, b: &Bla) -> bool;
+    fn within(nd: Self, r: &Rung) -> bool;
     /// An upper bound of `log2 self` (`−∞` for zero).
     fn log2_upper(self) -> f64;
     /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
@@ -608,8 +608,8 @@ impl Num for f64 {
         Fx::from(self)
     }
     #[inline(always)]
-    fn within(nd: f64, b: &Bla) -> bool {
-        nd < b.r2_f64
+    fn within(nd: f64, r: &Rung) -> bool {
+        nd < r.r2_f64
     }
     fn log2_upper(self) -> f64 {
         // (f64's log2 is within an ulp; the margin covers it.)
@@ -646,10 +646,8 @@ impl Num for Fx {
         self
     }
     #[inline(always)]
-    fn within(nd: Fx, b: &Bla) -> bool {
-        let mut r2 = b.r;
-        r2.mul_assign(&b.r);
-        nd < r2
+    fn within(nd: Fx, r: &Rung) -> bool {
+        nd < r.r2
     }
     fn log2_upper(self) -> f64 {
         if self.is_zero() {
@@ -869,7 +867,7 @@ fn run<S: Scheme, R: Num>(
             && let Some(tab) = table
         {
             let end = (orbit.len() - 1).min(m + (max_iter - k) as usize);
-            tab.lookup(m, end, |b| b.x2_max < jump_guard && R::within(nd, b))
+            tab.lookup(m, end, |r| r.x2_max < jump_guard && R::within(nd, r))
         } else {
             None
         };
