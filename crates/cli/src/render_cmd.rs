@@ -511,6 +511,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         }
         .into());
     }
+    let render_secs = start.elapsed().as_secs_f64();
     let counts = partial.into_counts();
     let png = encode_job(job, &counts)?;
     if let Some(p) = counts_path {
@@ -522,7 +523,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     jungck_render::write_bytes_atomic(out, &png)?;
     let _ = std::fs::remove_file(&cp);
     if run.verbose {
-        let secs = start.elapsed().as_secs_f64();
+        let (secs, write_secs) = (render_secs, start.elapsed().as_secs_f64() - render_secs);
         let kernel = match &deep {
             None => jungck_render::engine::KernelChoice::select(jungck_render::Isa::Auto)
                 .name()
@@ -530,7 +531,8 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
             Some(p) => format!("{} at {} bits", engine.name(), p.bits()),
         };
         eprintln!(
-            "kernel {kernel}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s)",
+            "kernel {kernel}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s); \
+             colouring and writing {write_secs:.3} s",
             rayon::current_num_threads(),
             counts.width,
             counts.height,

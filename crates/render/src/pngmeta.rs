@@ -13,6 +13,7 @@ pub fn encode_png_with_text(img: &RgbImage, texts: &[(&str, &str)]) -> Result<Ve
         let mut enc = png::Encoder::new(&mut buf, img.width(), img.height());
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
         for (k, v) in texts {
             enc.add_itxt_chunk((*k).to_string(), (*v).to_string())
                 .map_err(|e| e.to_string())?;
