@@ -574,7 +574,8 @@ trait Num: Real<Ctx = ()> + Copy {
     const IS_F64: bool;
     fn steps(o: &ReferenceOrbit) -> &[RefStep<Self>];
     /// The references' starts and the critical points of the glitch test, in this type.
-    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Self>], &'a [Cx<Self>]);
+    /// and the smallest rebased `|δ|²` per start (`RowCtx::min_f64`).
+    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Self>], &'a [Cx<Self>], &'a [Self]);
     fn of_fx(v: Fx) -> Self;
     fn fx(self) -> Fx;
     /// `|δ|² < r²` of a table entry.
@@ -596,8 +597,8 @@ impl Num for f64 {
     fn steps(o: &ReferenceOrbit) -> &[RefStep<f64>] {
         &o.f64
     }
-    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<f64>], &'a [Cx<f64>]) {
-        (&rc.starts_f64, &rc.crit_f64)
+    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<f64>], &'a [Cx<f64>], &'a [f64]) {
+        (&rc.starts_f64, &rc.crit_f64, &rc.min_f64)
     }
     #[inline(always)]
     fn of_fx(v: Fx) -> f64 {
@@ -634,8 +635,8 @@ impl Num for Fx {
     fn steps(o: &ReferenceOrbit) -> &[RefStep<Fx>] {
         &o.fx
     }
-    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Fx>], &'a [Cx<Fx>]) {
-        (&rc.starts_fx, &rc.crit_fx)
+    fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Fx>], &'a [Cx<Fx>], &'a [Fx]) {
+        (&rc.starts_fx, &rc.crit_fx, &rc.min_fx)
     }
     #[inline(always)]
     fn of_fx(v: Fx) -> Fx {
@@ -714,6 +715,7 @@ struct RowCtx<'a> {
     /// `2^-53|P|`, so a delta below `2^-30|P|` would keep fewer than 23 good bits (a start at 0
     /// has no such limit: Zhuoran's case).
     min_f64: Vec<f64>,
+    min_fx: Vec<Fx>,
 }
 
 /// Rebased deltas smaller than this fraction of the start's size are refused (see `RowCtx`).
@@ -726,6 +728,9 @@ fn floor_sq(p: &Cx<f64>) -> f64 {
 
 impl<'a> RowCtx<'a> {
     fn new(p: &'a Prepared) -> Self {
+        let min_f64: Vec<f64> = std::iter::once(p.refs.first().map_or(0.0, |r| floor_sq(&r.start)))
+            .chain(p.critical.iter().map(floor_sq))
+            .collect();
         RowCtx {
             p,
             tau_sq: p.opts.glitch_tolerance * p.opts.glitch_tolerance,
@@ -737,9 +742,8 @@ impl<'a> RowCtx<'a> {
                 .iter()
                 .map(|c| Cx::new(Fx::from(c.re), Fx::from(c.im)))
                 .collect(),
-            min_f64: std::iter::once(p.refs.first().map_or(0.0, |r| floor_sq(&r.start)))
-                .chain(p.critical.iter().map(floor_sq))
-                .collect(),
+            min_fx: min_f64.iter().map(|v| Fx::from(*v)).collect(),
+            min_f64,
         }
     }
 }
@@ -768,8 +772,7 @@ fn run<S: Scheme, R: Num>(
     let bail = R::from_f64(bail_sq, &());
     let tau = R::from_f64(rc.tau_sq, &());
     let high = R::from_f64(F64_HIGH, &());
-    let (starts, crit) = R::points(rc);
-    let floors: Vec<R> = rc.min_f64.iter().map(|v| R::from_f64(*v, &())).collect();
+    let (starts, crit, floors) = R::points(rc);
     let mut tmp = Cx::new(R::of_fx(px.delta.re), R::of_fx(px.delta.im));
     dm.set_delta(&tmp);
     let (mut k, mut m, mut j) = (px.k, px.m, px.j);
@@ -1237,17 +1240,27 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         let mut d = x;
         let mut rs = RefStep { x, stages: [x, x] };
         let mut flagged = 0u64;
-        let cur: [&[RefStep<f64>]; 8] = std::array::from_fn(|i| &orbits[i][ms[i]..]);
-        let cur_r2: [&[f64]; 8] = std::array::from_fn(|i| &r2s[i][ms[i]..]);
+        // Each lane's reference values from its index on, as raw pointers: with slices every
+        // gathered value paid a bounds check, 24 per step for Picard. In bounds: an active
+        // lane reads below `ms[i] + left[i] < orbits[i].len()` (`done < run_len ≤ left[i]`),
+        // and an idle one reads the longest reference (and its radii, as long) from index 0,
+        // below the same `run_len`.
+        let cur: [*const RefStep<f64>; 8] = std::array::from_fn(|i| orbits[i][ms[i]..].as_ptr());
+        let cur_r2: [*const f64; 8] = std::array::from_fn(|i| r2s[i][ms[i]..].as_ptr());
+        debug_assert!((0..lanes).all(|i| run_len <= orbits[i].len() - ms[i] - 1));
+        debug_assert!((0..lanes).all(|i| r2s[i].len() == orbits[i].len()));
         while done < run_len {
-            let at = |i: usize| &cur[i][done];
+            // SAFETY: `done < run_len`, in bounds as shown above.
+            let at = |i: usize| unsafe { &*cur[i].add(done) };
+            // SAFETY: the radii are as long as their orbit.
+            let r2_at = |i: usize| unsafe { *cur_r2[i].add(done) };
             rs.x = Cx::new(L::from_fn(|i| at(i).x.re), L::from_fn(|i| at(i).x.im));
             x.assign_add(&rs.x, vm.delta());
             x.norm_sqr_into(&mut nx);
             let mut event = nx.nle_mask(&bail_v);
             vm.delta().norm_sqr_into(&mut nd);
             // A BLA jump is possible here: scalar code takes it.
-            event |= nd.lt_mask(&L::from_fn(|i| cur_r2[i][done]));
+            event |= nd.lt_mask(&L::from_fn(r2_at));
             d.assign_sub(&x, &s0v);
             d.norm_sqr_into(&mut tt);
             event |= tt.lt_mask(&nd) & !tt.lt_mask(&floor0);
