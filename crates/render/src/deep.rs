@@ -190,12 +190,18 @@ struct Reference {
     /// Julia images, references that never escape: [`suffix_gains`] along the orbit, so a
     /// pixel whose delta can no longer grow to matter is settled as interior at once.
     gains: Vec<f32>,
+    /// `|X_m|²` where `X_m` is more than 1e-100 from the first start and every critical point
+    /// (`+∞` elsewhere): what the `Fx` loop's quiet path needs (see `run`).
+    quiet_x2: Vec<f64>,
 }
 
 /// A Julia pixel on a non-escaping reference whose delta provably stays below `2^SETTLE_LOG2`
 /// to the reference's end ([`suffix_gains`] bounds each step's growth for such deltas, the
 /// second-order term included) never leaves it: its count is `max_iter`.
 const SETTLE_LOG2: f64 = -200.0;
+/// `|X − P|²` beyond which an `Fx` delta (`|δ|² < 1e-240`) cannot bring the pixel near `P`.
+const QUIET_SEP_SQ: f64 = 1e-200;
+
 /// The settle test runs only below this `|δ|²` (one comparison on the common path).
 const SETTLE_CHECK_SQ: f64 = 1e-120;
 
@@ -267,6 +273,7 @@ impl Prepared {
         let main_start = if mandelbrot { &z0 } else { &center };
         let main_f = main_start.to_f64();
         let (critical, main_is_critical) = critical_points(&spec.params, &c_dec, main_f);
+        let main_f_cx = Cx::new(main_f.0, main_f.1);
         let with_refs = opts.engine != Engine::Mpfr;
         let n_refs = if !with_refs {
             0
@@ -400,7 +407,23 @@ impl Prepared {
                 } else {
                     Vec::new()
                 };
+                let quiet_x2 = orbit
+                    .f64
+                    .iter()
+                    .map(|s| {
+                        let far = std::iter::once(&main_f_cx)
+                            .chain(&critical)
+                            .all(|q| norm(&Cx::new(s.x.re - q.re, s.x.im - q.im)) > QUIET_SEP_SQ);
+                        let x2 = norm(&s.x);
+                        if far && x2.is_finite() {
+                            x2
+                        } else {
+                            f64::INFINITY
+                        }
+                    })
+                    .collect();
                 Reference {
+                    quiet_x2,
                     gains,
                     r2_level1,
                     start: orbit.f64[0].x,
@@ -779,6 +802,9 @@ fn run<S: Scheme, R: Num>(
     let mut orbit = R::steps(&p.refs[j].orbit);
     let mut table = p.refs[j].table.as_ref().filter(|_| use_bla);
     let mut gains = &p.refs[j].gains[..];
+    let mut quiet_x2 = &p.refs[j].quiet_x2[..];
+    let quiet_bail = bail_sq * (1.0 - 1e-9);
+    let quiet_nd = R::from_f64(1e-240, &());
     let settle_check = R::from_f64(SETTLE_CHECK_SQ, &());
     let jump_guard = BlaTable::jump_guard(bail_sq, p.opts.bla_epsilon);
     let (mut x, mut d) = (Cx::<R>::zero(&()), Cx::<R>::zero(&()));
@@ -789,12 +815,19 @@ fn run<S: Scheme, R: Num>(
         if k >= max_iter {
             break Exit::MaxIter;
         }
-        x.assign_add(&orbit[m].x, dm.delta());
-        x.norm_sqr_into(&mut nx);
-        if nx > bail || !nx.is_finite() {
-            break Exit::Escaped(k, x.to_f64());
-        }
         dm.delta().norm_sqr_into(&mut nd);
+        // An `Fx` delta (`|δ| < 1e-120`) at an index whose `X` is far inside the escape radius
+        // and over 1e-100 from every start and critical point: `x` can neither escape nor come
+        // near a point it would rebase onto or glitch at, so those tests (a dozen `Fx`
+        // operations) are skipped.
+        let quiet = !R::IS_F64 && quiet_x2[m] < quiet_bail && nd < quiet_nd;
+        if !quiet {
+            x.assign_add(&orbit[m].x, dm.delta());
+            x.norm_sqr_into(&mut nx);
+            if nx > bail || !nx.is_finite() {
+                break Exit::Escaped(k, x.to_f64());
+            }
+        }
         if !gains.is_empty()
             && nd < settle_check
             && m + ((max_iter - k) as usize) < orbit.len()
@@ -803,9 +836,12 @@ fn run<S: Scheme, R: Num>(
             px.settled = true;
             break Exit::MaxIter;
         }
-        d.assign_sub(&x, &starts[0]);
-        d.norm_sqr_into(&mut t);
-        let mut near = t < nd && t >= floors[0] || m + 1 >= orbit.len();
+        let mut near = m + 1 >= orbit.len();
+        if !quiet {
+            d.assign_sub(&x, &starts[0]);
+            d.norm_sqr_into(&mut t);
+            near |= t < nd && t >= floors[0];
+        }
         // Critical points matter for rebasing when they have references, else only for the
         // glitch test.
         let crit_lim = if p.opts.critical_references {
@@ -815,13 +851,17 @@ fn run<S: Scheme, R: Num>(
             l.mul_assign(&tau);
             l
         };
-        for c in crit {
+        for c in crit.iter().filter(|_| !quiet) {
             d.assign_sub(&x, c);
             d.norm_sqr_into(&mut t);
             near |= t < crit_lim;
         }
         let mut rebased = false;
         if near {
+            if quiet {
+                // (Only the reference's end: the tests need `x`.)
+                x.assign_add(&orbit[m].x, dm.delta());
+            }
             // Rebasing (and Pauldelbrot's test): the nearest start closer than the reference,
             // or any if the reference has ended.
             let ended = m + 1 >= orbit.len();
@@ -861,6 +901,7 @@ fn run<S: Scheme, R: Num>(
                 orbit = R::steps(&p.refs[i].orbit);
                 table = p.refs[i].table.as_ref().filter(|_| use_bla);
                 gains = &p.refs[i].gains[..];
+                quiet_x2 = &p.refs[i].quiet_x2[..];
                 dm.delta().norm_sqr_into(&mut nd);
                 rebased = true;
             }
