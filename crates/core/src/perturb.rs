@@ -268,8 +268,9 @@ impl Bla {
     }
 
     /// `δ ← A·δ + B·Δc`.
+    #[inline(always)]
     pub fn apply(&self, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
-        affine_step(&self.a, &self.b, delta, dc);
+        crate::xfloat::affine_step_fx(&self.a, &self.b, delta, dc);
     }
 }
 

@@ -7,6 +7,7 @@
 //! operation on the mantissas (round to nearest), so `Fx` carries 53 significant bits over an
 //! exponent range of about `±2^31` — `1e±646 000 000`.
 
+use crate::complex::Cx;
 use crate::decimal::Decimal;
 use crate::real::Real;
 use std::cmp::Ordering;
@@ -139,6 +140,75 @@ impl Fx {
             e: self.e,
         }
     }
+}
+
+/// A complex `Fx` as two `f64` mantissas over one exponent: `(re + i·im)·2^e`. The smaller
+/// part keeps its bits down to `2^-1074` of the larger, far below the `2^-53` of the modulus
+/// that a complex product can resolve anyway.
+#[derive(Clone, Copy)]
+struct Shared {
+    re: f64,
+    im: f64,
+    e: i64,
+}
+
+impl Shared {
+    #[inline(always)]
+    fn of(z: &Cx<Fx>) -> Shared {
+        let (a, b) = (z.re, z.im);
+        let e = a.e.max(b.e);
+        let part = |v: Fx| {
+            let d = v.e - e;
+            if d < -1022 { 0.0 } else { v.m * pow2(d) }
+        };
+        Shared {
+            re: part(a),
+            im: part(b),
+            e: i64::from(e),
+        }
+    }
+
+    /// `a·b` (mantissas below `2^±400` each, so no overflow).
+    #[inline(always)]
+    fn mul(a: Shared, b: Shared) -> Shared {
+        Shared {
+            re: a.re * b.re - a.im * b.im,
+            im: a.re * b.im + a.im * b.re,
+            e: a.e + b.e,
+        }
+    }
+
+    #[inline(always)]
+    fn add(a: Shared, b: Shared) -> Shared {
+        let (hi, lo) = if a.e >= b.e { (a, b) } else { (b, a) };
+        let d = lo.e - hi.e;
+        if d < -1022 {
+            return hi;
+        }
+        let s = pow2(d as i32);
+        Shared {
+            re: hi.re + lo.re * s,
+            im: hi.im + lo.im * s,
+            e: hi.e,
+        }
+    }
+
+    #[inline(always)]
+    fn fx(self) -> Cx<Fx> {
+        let e = self.e.clamp(i64::from(ZERO_E), i64::from(i32::MAX)) as i32;
+        Cx::new(Fx::new(self.re, e), Fx::new(self.im, e))
+    }
+}
+
+/// `δ ← A·δ + B·Δc` in `Fx`, with each complex value over one exponent: the mantissa
+/// arithmetic is that of `f64` complex numbers and the exponents are added once per product,
+/// about a third of the generic `Fx` operations (which rescale each part on its own). This is
+/// the BLA jump of deltas past `f64`'s range.
+#[inline]
+pub fn affine_step_fx(a: &Cx<Fx>, b: &Cx<Fx>, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
+    let t = Shared::mul(Shared::of(b), Shared::of(dc));
+    let d = Shared::mul(Shared::of(a), Shared::of(delta));
+    *delta = Shared::add(d, t).fx();
 }
 
 impl From<f64> for Fx {
@@ -396,6 +466,51 @@ mod tests {
             let (m1, e1) = prod.parts();
             let (m2, e2) = fx(a * b).parts();
             prop_assert!(m1 == m2 && (m1 == 0.0 || e1 == e2 + 2 * k));
+        }
+    }
+
+    #[test]
+    fn the_shared_exponent_affine_step_matches_the_generic_one() {
+        use crate::perturb::affine_step;
+        let mut seed = 0x9e3779b97f4a7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let big = |m: f64, e: i32| Fx::new(m, e);
+        for case in 0..4000 {
+            // Exponents from 1e-1500 to 1e+300, parts of very different sizes, exact zeros.
+            let mut pick = |spread: i32| {
+                let e = (next() * 2500.0) as i32 - 2500;
+                let re = if case % 17 == 0 {
+                    Fx::ZERO
+                } else {
+                    big(next(), e)
+                };
+                let im = big(next(), e + (next() * f64::from(spread)) as i32);
+                Cx::new(re, im)
+            };
+            let (a, b, d, c) = (pick(80), pick(5), pick(80), pick(1200));
+            let (mut fast, mut slow) = (d, d);
+            affine_step_fx(&a, &b, &mut fast, &c);
+            affine_step(&a, &b, &mut slow, &c);
+            let mut diff = fast;
+            diff.sub_assign(&slow);
+            // (Relative to the terms: a sum that cancels is as uncertain either way.)
+            let abs = |z: &Cx<Fx>| {
+                let mut n = Fx::ZERO;
+                z.abs_into(&mut n);
+                n
+            };
+            let dn = abs(&diff);
+            let (mut tol, mut t2) = (abs(&a), abs(&b));
+            tol.mul_assign(&abs(&d));
+            t2.mul_assign(&abs(&c));
+            tol.add_assign(&t2);
+            tol.mul_assign(&Fx::from(1e-15));
+            assert!(dn <= tol, "case {case}: {fast:?} vs {slow:?}");
         }
     }
 }
