@@ -36,6 +36,7 @@ use jungck_mpfr::reference::{
 };
 use jungck_mpfr::{MAX_PRECISION, Mpfr};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Which engine renders the pixels.
@@ -133,7 +134,8 @@ pub struct DeepStats {
     pub bits: u32,
     /// The references are at the nucleus of this period near the centre (not at the centre).
     pub nucleus_period: Option<u32>,
-    /// Steps of each reference orbit (the centre's first).
+    /// Steps of each reference orbit the render computed, in index order: the main one, then
+    /// those of the critical points that some pixel rebased onto (they are computed then).
     pub reference_steps: Vec<usize>,
     /// Scheme steps computed per pixel, summed.
     pub perturbation_steps: u64,
@@ -186,13 +188,98 @@ struct Reference {
     /// vector lanes test it to hand a pixel back to scalar code when a jump is possible.
     r2_level1: Vec<f64>,
     start: Cx<f64>,
-    start_fx: Cx<Fx>,
     /// Julia images, references that never escape: [`suffix_gains`] along the orbit, so a
     /// pixel whose delta can no longer grow to matter is settled as interior at once.
     gains: Vec<f32>,
     /// `|X_m|²` where `X_m` is more than 1e-100 from the first start and every critical point
     /// (`+∞` elsewhere): what the `Fx` loop's quiet path needs (see `run`).
     quiet_x2: Vec<f64>,
+}
+
+/// What computing a reference needs after `Prepared::new`: the main one is finished there, the
+/// critical points' ones on first use.
+struct RefMaker {
+    params: SchemeParams,
+    /// `c` of the references.
+    c: Cx<Mpfr>,
+    max_iter: u32,
+    bailout: Option<jungck_core::Decimal>,
+    bits: u32,
+    /// BLA settings when the engine builds tables.
+    table: Option<BlaSettings>,
+    /// Julia images: the fixed `c`, for the interior settling gains.
+    julia_c: Option<ComplexDecimal>,
+    /// The first reference's start and the critical points, for the quiet path of `run`.
+    points: Vec<Cx<f64>>,
+}
+
+impl RefMaker {
+    /// The reference started at critical point `p`, to max_iter steps.
+    fn critical(&self, p: Cx<f64>) -> Reference {
+        let bits = self.bits;
+        let s = Cx::new(Mpfr::from_f64(p.re, &bits), Mpfr::from_f64(p.im, &bits));
+        let orbit = reference_orbit(
+            &self.params,
+            &self.c,
+            &s,
+            self.max_iter,
+            self.bailout.as_ref(),
+            None,
+        )
+        .expect("not cancellable");
+        self.finish(orbit)
+    }
+
+    /// The tables and per-index data of a computed orbit.
+    fn finish(&self, orbit: ReferenceOrbit) -> Reference {
+        let table = self
+            .table
+            .as_ref()
+            .map(|set| BlaTable::build(&self.params, &orbit.fx, set));
+        let end = orbit.len();
+        let j = VECTOR_JUMP_LEVEL;
+        let r2_level1 = (0..orbit.f64.len())
+            .map(|m| match &table {
+                Some(t)
+                    if m > 0 && m % (1 << j) == 0 && m + (1 << j) <= end && t.levels.len() > j =>
+                {
+                    t.levels[j][m >> j].r2_f64
+                }
+                _ => 0.0,
+            })
+            .collect();
+        let gains = match &self.julia_c {
+            Some(c) if !orbit.escaped => {
+                let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
+                suffix_gains(&CriticalPoints::new(&self.params, c), &xs)
+            }
+            _ => Vec::new(),
+        };
+        let quiet_x2 = orbit
+            .f64
+            .iter()
+            .map(|s| {
+                let far = self
+                    .points
+                    .iter()
+                    .all(|q| norm(&Cx::new(s.x.re - q.re, s.x.im - q.im)) > QUIET_SEP_SQ);
+                let x2 = norm(&s.x);
+                if far && x2.is_finite() {
+                    x2
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        Reference {
+            quiet_x2,
+            gains,
+            r2_level1,
+            start: orbit.f64[0].x,
+            orbit,
+            table,
+        }
+    }
 }
 
 /// A Julia pixel on a non-escaping reference whose delta provably stays below `2^SETTLE_LOG2`
@@ -220,7 +307,8 @@ pub struct Prepared {
     step: Fx,
     /// The references' `c` minus the view's (non-zero when a nucleus is the reference).
     shift: Cx<Fx>,
-    refs: Vec<Reference>,
+    refs: Vec<OnceLock<Reference>>,
+    maker: RefMaker,
     /// Critical points of `F` at `c` that are not the first reference's start, for the test.
     critical: Vec<Cx<f64>>,
     /// The first reference starts at a critical point (Picard's 0).
@@ -367,76 +455,30 @@ impl Prepared {
             dc_max,
             mandelbrot,
         };
-        let critical_orbits: Vec<ReferenceOrbit> = if with_refs && opts.critical_references {
-            critical
-                .par_iter()
-                .map(|p| {
-                    let s = Cx::new(Mpfr::from_f64(p.re, &bits), Mpfr::from_f64(p.im, &bits));
-                    orbit(&ref_c, &s, spec.max_iter)
-                })
-                .collect::<Result<_, _>>()?
-        } else {
-            Vec::new()
+        let maker = RefMaker {
+            params: spec.params.clone(),
+            c: ref_c,
+            max_iter: spec.max_iter,
+            bailout: spec.bailout.clone(),
+            bits,
+            table: (opts.engine == Engine::Bla).then_some(settings),
+            julia_c: (!mandelbrot).then(|| c_dec.clone()),
+            points: std::iter::once(main_f_cx)
+                .chain(critical.iter().copied())
+                .collect(),
         };
-        let refs: Vec<Reference> = main
-            .into_iter()
-            .chain(critical_orbits)
-            .collect::<Vec<_>>()
-            .into_par_iter()
-            .map(|orbit| {
-                let table = (opts.engine == Engine::Bla)
-                    .then(|| BlaTable::build(&spec.params, &orbit.fx, &settings));
-                let end = orbit.len();
-                let j = VECTOR_JUMP_LEVEL;
-                let r2_level1 = (0..orbit.f64.len())
-                    .map(|m| match &table {
-                        Some(t)
-                            if m > 0
-                                && m % (1 << j) == 0
-                                && m + (1 << j) <= end
-                                && t.levels.len() > j =>
-                        {
-                            t.levels[j][m >> j].r2_f64
-                        }
-                        _ => 0.0,
-                    })
-                    .collect();
-                let gains = if !mandelbrot && !orbit.escaped {
-                    let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
-                    suffix_gains(&CriticalPoints::new(&spec.params, &c_dec), &xs)
-                } else {
-                    Vec::new()
-                };
-                let quiet_x2 = orbit
-                    .f64
-                    .iter()
-                    .map(|s| {
-                        let far = std::iter::once(&main_f_cx)
-                            .chain(&critical)
-                            .all(|q| norm(&Cx::new(s.x.re - q.re, s.x.im - q.im)) > QUIET_SEP_SQ);
-                        let x2 = norm(&s.x);
-                        if far && x2.is_finite() {
-                            x2
-                        } else {
-                            f64::INFINITY
-                        }
-                    })
-                    .collect();
-                Reference {
-                    quiet_x2,
-                    gains,
-                    r2_level1,
-                    start: orbit.f64[0].x,
-                    start_fx: orbit.fx[0].x,
-                    orbit,
-                    table,
-                }
-            })
-            .collect();
+        // The main reference now; one per critical point of F when a pixel first rebases onto
+        // it (interior views and most Picard ones never do).
+        let mut refs: Vec<OnceLock<Reference>> = Vec::new();
+        if let Some(orbit) = main {
+            refs.push(OnceLock::from(maker.finish(orbit)));
+            if opts.critical_references {
+                refs.extend(critical.iter().map(|_| OnceLock::new()));
+            }
+        }
         let stats = DeepStats {
             bits,
             nucleus_period: nucleus,
-            reference_steps: refs.iter().map(|r| r.orbit.len()).collect(),
             ..DeepStats::default()
         };
         Ok(Prepared {
@@ -450,10 +492,25 @@ impl Prepared {
             step,
             shift,
             refs,
+            maker,
             critical,
             main_is_critical,
             stats,
         })
+    }
+
+    /// Reference `i` (0 the main one, `i ≥ 1` the one from critical point `i − 1`), computed
+    /// the first time a pixel asks for it (by one thread; the others wait for it).
+    fn reference(&self, i: usize) -> &Reference {
+        self.refs[i].get_or_init(|| self.maker.critical(self.critical[i - 1]))
+    }
+
+    /// Where reference `i` starts, without computing it.
+    fn start(&self, i: usize) -> Cx<f64> {
+        match i {
+            0 => self.reference(0).start,
+            _ => self.critical[i - 1],
+        }
     }
 
     pub fn bits(&self) -> u32 {
@@ -500,6 +557,11 @@ impl Prepared {
         s.corrected_pixels += totals.corrected.load(Ordering::Relaxed);
         s.settled_pixels += totals.settled.load(Ordering::Relaxed);
         s.mpfr_pixels += totals.mpfr.load(Ordering::Relaxed);
+        s.reference_steps = self
+            .refs
+            .iter()
+            .filter_map(|r| r.get().map(|r| r.orbit.len()))
+            .collect();
         Ok(done)
     }
 
@@ -751,14 +813,23 @@ fn floor_sq(p: &Cx<f64>) -> f64 {
 
 impl<'a> RowCtx<'a> {
     fn new(p: &'a Prepared) -> Self {
-        let min_f64: Vec<f64> = std::iter::once(p.refs.first().map_or(0.0, |r| floor_sq(&r.start)))
-            .chain(p.critical.iter().map(floor_sq))
-            .collect();
+        let min_f64: Vec<f64> = std::iter::once(if p.refs.is_empty() {
+            0.0
+        } else {
+            floor_sq(&p.start(0))
+        })
+        .chain(p.critical.iter().map(floor_sq))
+        .collect();
         RowCtx {
             p,
             tau_sq: p.opts.glitch_tolerance * p.opts.glitch_tolerance,
-            starts_f64: p.refs.iter().map(|r| r.start).collect(),
-            starts_fx: p.refs.iter().map(|r| r.start_fx).collect(),
+            starts_f64: (0..p.refs.len()).map(|i| p.start(i)).collect(),
+            starts_fx: (0..p.refs.len())
+                .map(|i| {
+                    let s = p.start(i);
+                    Cx::new(Fx::from(s.re), Fx::from(s.im))
+                })
+                .collect(),
             crit_f64: p.critical.clone(),
             crit_fx: p
                 .critical
@@ -799,10 +870,11 @@ fn run<S: Scheme, R: Num>(
     let mut tmp = Cx::new(R::of_fx(px.delta.re), R::of_fx(px.delta.im));
     dm.set_delta(&tmp);
     let (mut k, mut m, mut j) = (px.k, px.m, px.j);
-    let mut orbit = R::steps(&p.refs[j].orbit);
-    let mut table = p.refs[j].table.as_ref().filter(|_| use_bla);
-    let mut gains = &p.refs[j].gains[..];
-    let mut quiet_x2 = &p.refs[j].quiet_x2[..];
+    let mut rf = p.reference(j);
+    let mut orbit = R::steps(&rf.orbit);
+    let mut table = rf.table.as_ref().filter(|_| use_bla);
+    let mut gains = &rf.gains[..];
+    let mut quiet_x2 = &rf.quiet_x2[..];
     let quiet_bail = bail_sq * (1.0 - 1e-9);
     let quiet_nd = R::from_f64(1e-240, &());
     let settle_check = R::from_f64(SETTLE_CHECK_SQ, &());
@@ -898,10 +970,11 @@ fn run<S: Scheme, R: Num>(
                 dm.set_delta(&tmp);
                 j = i;
                 m = 0;
-                orbit = R::steps(&p.refs[i].orbit);
-                table = p.refs[i].table.as_ref().filter(|_| use_bla);
-                gains = &p.refs[i].gains[..];
-                quiet_x2 = &p.refs[i].quiet_x2[..];
+                rf = p.reference(i);
+                orbit = R::steps(&rf.orbit);
+                table = rf.table.as_ref().filter(|_| use_bla);
+                gains = &rf.gains[..];
+                quiet_x2 = &rf.quiet_x2[..];
                 dm.delta().norm_sqr_into(&mut nd);
                 rebased = true;
             }
@@ -1173,13 +1246,8 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let crit_refs = p.opts.critical_references;
     let tau_v = splat(rc.tau_sq);
     let floor0 = splat(rc.min_f64[0]);
-    // Idle lanes read the longest reference from index 0 (no branch in the gather).
-    let idle: &[RefStep<f64>] = p
-        .refs
-        .iter()
-        .map(|r| r.orbit.f64.as_slice())
-        .max_by_key(|o| o.len())
-        .expect("a reference");
+    // Idle lanes hold the main reference at index 0 (and read what an active lane reads).
+    let idle: &[RefStep<f64>] = &p.reference(0).orbit.f64;
     let mut write = |col: u32, r: (u32, f32, u64)| {
         counts[col as usize] = r.0;
         smooth[col as usize] = r.1;
@@ -1194,12 +1262,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let mut bail_v = splat(f64::MAX);
     let mut active = 0u64;
     // Per lane: index, reference, steps left before a reference end or max_iter.
-    let idle_r2: &[f64] = &p
-        .refs
-        .iter()
-        .max_by_key(|r| r.orbit.f64.len())
-        .expect("a reference")
-        .r2_level1;
+    let idle_r2: &[f64] = &p.reference(0).r2_level1;
     let mut ms = [0usize; 8];
     let mut orbits: [&[RefStep<f64>]; 8] = [idle; 8];
     let mut r2s: [&[f64]; 8] = [idle_r2; 8];
@@ -1246,8 +1309,8 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     );
                     bail_v = with_lane(bail_v, i, px.bail_sq);
                     ms[i] = px.m;
-                    orbits[i] = &p.refs[px.j].orbit.f64;
-                    r2s[i] = &p.refs[px.j].r2_level1;
+                    orbits[i] = &p.reference(px.j).orbit.f64;
+                    r2s[i] = &p.reference(px.j).r2_level1;
                     left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
                     slots[i] = Some(slot);
                     placed = true;
@@ -1283,13 +1346,16 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         let mut flagged = 0u64;
         // Each lane's reference values from its index on, as raw pointers: with slices every
         // gathered value paid a bounds check, 24 per step for Picard. In bounds: an active
-        // lane reads below `ms[i] + left[i] < orbits[i].len()` (`done < run_len ≤ left[i]`),
-        // and an idle one reads the longest reference (and its radii, as long) from index 0,
-        // below the same `run_len`.
-        let cur: [*const RefStep<f64>; 8] = std::array::from_fn(|i| orbits[i][ms[i]..].as_ptr());
-        let cur_r2: [*const f64; 8] = std::array::from_fn(|i| r2s[i][ms[i]..].as_ptr());
-        debug_assert!((0..lanes).all(|i| run_len <= orbits[i].len() - ms[i] - 1));
-        debug_assert!((0..lanes).all(|i| r2s[i].len() == orbits[i].len()));
+        // lane reads below `ms[i] + left[i] < orbits[i].len()` (`done < run_len ≤ left[i]`,
+        // and the radii are as long as their orbit); an idle lane reads what the first active
+        // lane reads (its results are masked out).
+        let first = active.trailing_zeros() as usize;
+        let src = |i: usize| if active >> i & 1 == 1 { i } else { first };
+        let cur: [*const RefStep<f64>; 8] =
+            std::array::from_fn(|i| orbits[src(i)][ms[src(i)]..].as_ptr());
+        let cur_r2: [*const f64; 8] = std::array::from_fn(|i| r2s[src(i)][ms[src(i)]..].as_ptr());
+        debug_assert!((0..lanes).all(|i| run_len < orbits[src(i)].len() - ms[src(i)]));
+        debug_assert!((0..lanes).all(|i| r2s[src(i)].len() == orbits[src(i)].len()));
         while done < run_len {
             // SAFETY: `done < run_len`, in bounds as shown above.
             let at = |i: usize| unsafe { &*cur[i].add(done) };
