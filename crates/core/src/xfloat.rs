@@ -481,7 +481,7 @@ mod tests {
         };
         let big = |m: f64, e: i32| Fx::new(m, e);
         for case in 0..4000 {
-            // Exponents from 1e-1500 to 1e+300, parts of very different sizes, exact zeros.
+            // Exponents from 2^-5000 (1e-1505) to 2^0, parts up to 2^±1200 apart, exact zeros.
             let mut pick = |spread: i32| {
                 let e = (next() * 2500.0) as i32 - 2500;
                 let re = if case % 17 == 0 {
