@@ -395,7 +395,35 @@ pub struct BlaTable {
     /// levels themselves touched a line per level in tables of tens of MB (a quarter of the
     /// scalar pixel time went to those misses on the `1e50` view).
     rungs: Vec<Rung>,
+    /// `chains[m]` covers steps `m .. next_cut(m)`: all steps from `m` up to (not including)
+    /// the next *dip*, a step whose single-step radius is below [`DIP_RATIO`] of both its
+    /// neighbours'. Dips are where `X` comes close to a point that makes the step nonlinear
+    /// (for `z² + c`, near-returns to 0): a tree entry's radius is capped by every dip it
+    /// covers, so a pixel whose delta is too large to pass a dip stopped before each one and
+    /// climbed the tree's aligned levels again after it, several jumps per stretch between
+    /// dips. A chain is one jump from wherever the pixel is to the next dip (the `1e50` view:
+    /// dips every 112 steps, 4.7 tree jumps between two of them).
+    chains: Vec<Bla>,
+    /// The chains' lengths, apart: most lookups need only this to see that the tree's entry
+    /// is longer, and 4 bytes per index stay in cache where the keys do not.
+    chain_lens: Vec<u32>,
+    /// What the lookup of `chains[m]` tests, one cache line per index.
+    chain_keys: Vec<ChainKey>,
 }
+
+/// A chain's rung, and the radius of the chain followed by its dip's step: a delta
+/// within that can pass the dip, and is better served by the tree's longer entries (chains
+/// from dip to dip would take it a stretch at a time).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct ChainKey {
+    rung: Rung,
+    pass_r2_f64: f64,
+    pass_r2: Fx,
+}
+
+/// A step whose radius is below this fraction of both neighbours' is a dip: chains end there.
+pub const DIP_RATIO: f64 = 1.0 / 16.0;
 
 /// The part of an entry a lookup tests: its radius squared (in `f64`, 0 where that
 /// underflows, and in `Fx`) and [`Bla::x2_max`].
@@ -425,9 +453,11 @@ impl Rung {
 }
 
 impl BlaTable {
-    /// Bytes a table for `steps` reference steps takes (about two entries per step).
+    /// Bytes a table for `steps` reference steps takes: about two tree entries, one tree rung
+    /// and one chain with its key per step.
     pub fn bytes_for(steps: u64) -> u64 {
-        2 * steps * std::mem::size_of::<Bla>() as u64
+        let per_step = 3 * size_of::<Bla>() + size_of::<Rung>() + size_of::<ChainKey>() + 4;
+        steps * per_step as u64
     }
 
     /// Builds the table for the reference steps `refs` (all of them: the last one's `X` is the
@@ -489,7 +519,84 @@ impl BlaTable {
                 None => Rung::NEVER,
             }));
         }
-        BlaTable { levels, rungs }
+        let chains = Self::chains(&levels[0], set.dc_max);
+        let chain_keys = chains
+            .iter()
+            .enumerate()
+            .map(|(m, c)| {
+                let pass = match levels[0].get(m + c.len as usize) {
+                    Some(dip) => Rung::of(&c.then(dip, set.dc_max)),
+                    None => Rung::NEVER,
+                };
+                ChainKey {
+                    rung: Rung::of(c),
+                    pass_r2_f64: pass.r2_f64,
+                    pass_r2: pass.r2,
+                }
+            })
+            .collect();
+        BlaTable {
+            levels,
+            rungs,
+            chain_lens: chains.iter().map(|c| c.len).collect(),
+            chains,
+            chain_keys,
+        }
+    }
+
+    /// Whether step `q` of `single` (the level-0 entries) is a dip (see [`BlaTable::chains`]).
+    fn is_dip(single: &[Bla], q: usize) -> bool {
+        let theta = Fx::from(DIP_RATIO);
+        let lower = |i: usize| {
+            let mut t = single[i].r;
+            t.mul_assign(&theta);
+            single[q].r < t
+        };
+        q >= 1 && q + 1 < single.len() && lower(q - 1) && lower(q + 1)
+    }
+
+    /// The chains of the single steps `single`, built from the end: the chain at `m` is step
+    /// `m` alone before a dip, else step `m` followed by the chain at `m + 1`.
+    fn chains(single: &[Bla], dc_max: Fx) -> Vec<Bla> {
+        let mut chains = single.to_vec();
+        for m in (0..single.len().saturating_sub(1)).rev() {
+            if !Self::is_dip(single, m + 1) {
+                chains[m] = single[m].then(&chains[m + 1], dc_max);
+            }
+        }
+        chains
+    }
+
+    /// The chain that starts at reference index `m ≥ 1` if it is at least two steps and more
+    /// than `longer_than` long, ends by index `end`, is `within` its rung and the delta could
+    /// not pass its dip.
+    #[inline(always)]
+    pub fn chain(
+        &self,
+        m: usize,
+        end: usize,
+        longer_than: u32,
+        within: impl Fn(&Rung) -> bool,
+    ) -> Option<&Bla> {
+        let len = *self.chain_lens.get(m)?;
+        if m == 0 || len < 2 || len <= longer_than || m + len as usize > end {
+            return None;
+        }
+        let k = &self.chain_keys[m];
+        let pass = Rung {
+            r2_f64: k.pass_r2_f64,
+            x2_max: k.rung.x2_max,
+            r2: k.pass_r2,
+        };
+        (within(&k.rung) && !within(&pass)).then(|| &self.chains[m])
+    }
+
+    /// The chain's `r²` in `f64` at `m` if it is at least `min_len` steps long, else 0.
+    pub fn chain_r2(&self, m: usize, min_len: u32) -> f64 {
+        match self.chains.get(m) {
+            Some(b) if m >= 1 && b.len >= min_len => b.r2_f64,
+            _ => 0.0,
+        }
     }
 
     /// Where the rungs of start `m` (even, ≥ 2) begin when levels go up to `top`: start `2i`
@@ -896,6 +1003,59 @@ mod tests {
                     assert_eq!(
                         found.map_or(0, |b| b.len),
                         if climb > 0 { 1 << climb } else { 0 }
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn chains_run_from_every_index_to_the_next_dip() {
+        let p = params(SchemeKind::Picard, 2);
+        // Near the period-3 nucleus X comes back near 0 every third step: dips.
+        let refs = reference(&p, (-0.1226, 0.7449), (0.0, 0.0), 61);
+        let t = small_table(&p, &to_fx(&refs));
+        let single = &t.levels[0];
+        let dips: Vec<usize> = (0..single.len())
+            .filter(|&q| BlaTable::is_dip(single, q))
+            .collect();
+        assert!(dips.len() >= 15, "dips {dips:?}");
+        let close = |a: (f64, f64), b: (f64, f64)| {
+            let scale = a.0.hypot(a.1).max(1e-300);
+            (a.0 - b.0).hypot(a.1 - b.1) <= 1e-12 * scale
+        };
+        for m in 0..single.len() {
+            let end = dips
+                .iter()
+                .copied()
+                .find(|&q| q > m)
+                .unwrap_or(single.len());
+            let mut want = single[m];
+            for s in &single[m + 1..end] {
+                want = want.then(s, Fx::ZERO);
+            }
+            let got = &t.chains[m];
+            assert_eq!(got.len as usize, end - m, "chain at {m}");
+            assert!(close(got.a.to_f64(), want.a.to_f64()), "A at {m}");
+            assert!(close(got.b.to_f64(), want.b.to_f64()), "B at {m}");
+            assert!(
+                close((got.r.to_f64(), 0.0), (want.r.to_f64(), 0.0)),
+                "r at {m}"
+            );
+            // The lookup: long enough, inside `end`, within the chain and unable to pass the dip.
+            let pass = single.get(end).map(|d| want.then(d, Fx::ZERO));
+            for limit in [0.0, 1e-30, 1e-12, 1e-6, 1.0] {
+                for stop in [end, end + 1, single.len()] {
+                    let found = t.chain(m, stop, 0, |r| r.r2_f64 > limit);
+                    let expect = m >= 1
+                        && got.len >= 2
+                        && end <= stop
+                        && got.r2_f64 > limit
+                        && pass.is_none_or(|b| b.r2_f64 <= limit);
+                    assert_eq!(
+                        found.is_some(),
+                        expect,
+                        "start {m}, limit {limit}, stop {stop}"
                     );
                 }
             }

@@ -184,9 +184,10 @@ pub enum DeepError {
 struct Reference {
     orbit: ReferenceOrbit,
     table: Option<BlaTable>,
-    /// `r²` of the level-1 entry at each even index (0 elsewhere, and without a table): the
-    /// vector lanes test it to hand a pixel back to scalar code when a jump is possible.
-    r2_level1: Vec<f64>,
+    /// Per index, the larger `r²` of the tree entry of `2^VECTOR_JUMP_LEVEL` steps (where one
+    /// starts) and of the chain if it is at least that long (0 without a table): the vector
+    /// lanes test it to hand a pixel back to scalar code when a long jump is possible.
+    r2_handback: Vec<f64>,
     start: Cx<f64>,
     /// Julia images, references that never escape: [`suffix_gains`] along the orbit, so a
     /// pixel whose delta can no longer grow to matter is settled as interior at once.
@@ -238,14 +239,21 @@ impl RefMaker {
             .map(|set| BlaTable::build(&self.params, &orbit.fx, set));
         let end = orbit.len();
         let j = VECTOR_JUMP_LEVEL;
-        let r2_level1 = (0..orbit.f64.len())
+        let r2_handback = (0..orbit.f64.len())
             .map(|m| match &table {
-                Some(t)
-                    if m > 0 && m % (1 << j) == 0 && m + (1 << j) <= end && t.levels.len() > j =>
-                {
-                    t.levels[j][m >> j].r2_f64
+                Some(t) => {
+                    let tree = if m > 0
+                        && m % (1 << j) == 0
+                        && m + (1 << j) <= end
+                        && t.levels.len() > j
+                    {
+                        t.levels[j][m >> j].r2_f64
+                    } else {
+                        0.0
+                    };
+                    tree.max(t.chain_r2(m, 1 << j))
                 }
-                _ => 0.0,
+                None => 0.0,
             })
             .collect();
         let gains = match &self.julia_c {
@@ -274,7 +282,7 @@ impl RefMaker {
         Reference {
             quiet_x2,
             gains,
-            r2_level1,
+            r2_handback,
             start: orbit.f64[0].x,
             orbit,
             table,
@@ -979,12 +987,23 @@ fn run<S: Scheme, R: Num>(
                 rebased = true;
             }
         }
-        let jump = if m & 1 == 0
-            && m > 0
+        // The longer of the tree's entry (at even indices) and the chain to the next dip.
+        let jump = if m > 0
             && let Some(tab) = table
         {
             let end = (orbit.len() - 1).min(m + (max_iter - k) as usize);
-            tab.lookup(m, end, |r| r.x2_max < jump_guard && R::within(nd, r))
+            let ok = |r: &Rung| r.x2_max < jump_guard && R::within(nd, r);
+            let tree = if m & 1 == 0 {
+                tab.lookup(m, end, ok)
+            } else {
+                None
+            };
+            // (`Fx` deltas are below 1e-145: they pass every dip the tree's entries cover.)
+            if R::IS_F64 {
+                tab.chain(m, end, tree.map_or(0, |t| t.len), ok).or(tree)
+            } else {
+                tree
+            }
         } else {
             None
         };
@@ -1262,7 +1281,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let mut bail_v = splat(f64::MAX);
     let mut active = 0u64;
     // Per lane: index, reference, steps left before a reference end or max_iter.
-    let idle_r2: &[f64] = &p.reference(0).r2_level1;
+    let idle_r2: &[f64] = &p.reference(0).r2_handback;
     let mut ms = [0usize; 8];
     let mut orbits: [&[RefStep<f64>]; 8] = [idle; 8];
     let mut r2s: [&[f64]; 8] = [idle_r2; 8];
@@ -1310,7 +1329,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     bail_v = with_lane(bail_v, i, px.bail_sq);
                     ms[i] = px.m;
                     orbits[i] = &p.reference(px.j).orbit.f64;
-                    r2s[i] = &p.reference(px.j).r2_level1;
+                    r2s[i] = &p.reference(px.j).r2_handback;
                     left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
                     slots[i] = Some(slot);
                     placed = true;
