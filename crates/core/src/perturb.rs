@@ -395,8 +395,7 @@ pub struct BlaTable {
     /// levels themselves touched a line per level in tables of tens of MB (a quarter of the
     /// scalar pixel time went to those misses on the `1e50` view).
     rungs: Vec<Rung>,
-    /// `chains[m]` covers steps `m .. next_cut(m)`: all steps from `m` up to (not including)
-    /// the next *dip*, a step whose single-step radius is below [`DIP_RATIO`] of both its
+    /// `chains[m]` covers the steps from `m` up to (not including) the next *dip*, a step whose single-step radius is below [`DIP_RATIO`] of both its
     /// neighbours'. Dips are where `X` comes close to a point that makes the step nonlinear
     /// (for `z² + c`, near-returns to 0): a tree entry's radius is capped by every dip it
     /// covers, so a pixel whose delta is too large to pass a dip stopped before each one and
@@ -1057,6 +1056,8 @@ mod tests {
                         expect,
                         "start {m}, limit {limit}, stop {stop}"
                     );
+                    // A tree entry at least as long wins.
+                    assert!(t.chain(m, stop, got.len, |r| r.r2_f64 > limit).is_none());
                 }
             }
         }
