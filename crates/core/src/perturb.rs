@@ -402,12 +402,21 @@ pub struct BlaTable {
     /// climbed the tree's aligned levels again after it, several jumps per stretch between
     /// dips. A chain is one jump from wherever the pixel is to the next dip (the `1e50` view:
     /// dips every 112 steps, 4.7 tree jumps between two of them).
-    chains: Vec<Bla>,
-    /// The chains' lengths, apart: most lookups need only this to see that the tree's entry
+    chains: Vec<ChainStep>,
+    /// The chains' lengths (0 where a chain's coefficients overflow `f64`), apart: most lookups need only this to see that the tree's entry
     /// is longer, and 4 bytes per index stay in cache where the keys do not.
     chain_lens: Vec<u32>,
     /// What the lookup of `chains[m]` tests, one cache line per index.
     chain_keys: Vec<ChainKey>,
+}
+
+/// A chain's coefficients and length. Chains serve `f64` deltas only, so `f64` copies are all
+/// they keep (40 bytes where a [`Bla`] takes 176).
+#[derive(Clone, Copy, Debug)]
+pub struct ChainStep {
+    pub a: Cx<f64>,
+    pub b: Cx<f64>,
+    pub len: u32,
 }
 
 /// A chain's rung, and the radius of the chain followed by its dip's step: a delta
@@ -452,10 +461,14 @@ impl Rung {
 }
 
 impl BlaTable {
-    /// Bytes a table for `steps` reference steps takes: about two tree entries, one tree rung
-    /// and one chain with its key per step.
+    /// Bytes a table for `steps` reference steps takes: about two tree entries and one tree
+    /// rung per step, and one chain with its key and length.
     pub fn bytes_for(steps: u64) -> u64 {
-        let per_step = 3 * size_of::<Bla>() + size_of::<Rung>() + size_of::<ChainKey>() + 4;
+        let per_step = 2 * size_of::<Bla>()
+            + size_of::<Rung>()
+            + size_of::<ChainStep>()
+            + size_of::<ChainKey>()
+            + 4;
         steps * per_step as u64
     }
 
@@ -518,8 +531,8 @@ impl BlaTable {
                 None => Rung::NEVER,
             }));
         }
-        let chains = Self::chains(&levels[0], set.dc_max);
-        let chain_keys = chains
+        let full = Self::chains(&levels[0], set.dc_max);
+        let chain_keys = full
             .iter()
             .enumerate()
             .map(|(m, c)| {
@@ -532,6 +545,17 @@ impl BlaTable {
                     pass_r2_f64: pass.r2_f64,
                     pass_r2: pass.r2,
                 }
+            })
+            .collect();
+        let chains: Vec<ChainStep> = full
+            .iter()
+            .map(|c| match c.ab_f64 {
+                Some((a, b)) => ChainStep { a, b, len: c.len },
+                None => ChainStep {
+                    a: Cx::new(0.0, 0.0),
+                    b: Cx::new(0.0, 0.0),
+                    len: 0,
+                },
             })
             .collect();
         BlaTable {
@@ -576,7 +600,7 @@ impl BlaTable {
         end: usize,
         longer_than: u32,
         within: impl Fn(&Rung) -> bool,
-    ) -> Option<&Bla> {
+    ) -> Option<&ChainStep> {
         let len = *self.chain_lens.get(m)?;
         if m == 0 || len < 2 || len <= longer_than || m + len as usize > end {
             return None;
@@ -592,8 +616,8 @@ impl BlaTable {
 
     /// The chain's `r²` in `f64` at `m` if it is at least `min_len` steps long, else 0.
     pub fn chain_r2(&self, m: usize, min_len: u32) -> f64 {
-        match self.chains.get(m) {
-            Some(b) if m >= 1 && b.len >= min_len => b.r2_f64,
+        match self.chain_lens.get(m) {
+            Some(&len) if m >= 1 && len >= min_len => self.chain_keys[m].rung.r2_f64,
             _ => 0.0,
         }
     }
@@ -1034,13 +1058,11 @@ mod tests {
                 want = want.then(s, Fx::ZERO);
             }
             let got = &t.chains[m];
+            let got_r2 = t.chain_keys[m].rung.r2_f64;
             assert_eq!(got.len as usize, end - m, "chain at {m}");
-            assert!(close(got.a.to_f64(), want.a.to_f64()), "A at {m}");
-            assert!(close(got.b.to_f64(), want.b.to_f64()), "B at {m}");
-            assert!(
-                close((got.r.to_f64(), 0.0), (want.r.to_f64(), 0.0)),
-                "r at {m}"
-            );
+            assert!(close((got.a.re, got.a.im), want.a.to_f64()), "A at {m}");
+            assert!(close((got.b.re, got.b.im), want.b.to_f64()), "B at {m}");
+            assert!(close((got_r2, 0.0), (want.r2_f64, 0.0)), "r at {m}");
             // The lookup: long enough, inside `end`, within the chain and unable to pass the dip.
             let pass = single.get(end).map(|d| want.then(d, Fx::ZERO));
             for limit in [0.0, 1e-30, 1e-12, 1e-6, 1.0] {
@@ -1049,7 +1071,7 @@ mod tests {
                     let expect = m >= 1
                         && got.len >= 2
                         && end <= stop
-                        && got.r2_f64 > limit
+                        && got_r2 > limit
                         && pass.is_none_or(|b| b.r2_f64 <= limit);
                     assert_eq!(
                         found.is_some(),

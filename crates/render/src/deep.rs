@@ -24,8 +24,8 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
-    Bla, BlaSettings, BlaTable, DeltaMachine, PeriodDetector, RefStep, Rung, affine_step,
-    nucleus_offset, suffix_gains,
+    Bla, BlaSettings, BlaTable, ChainStep, DeltaMachine, PeriodDetector, RefStep, Rung,
+    affine_step, nucleus_offset, suffix_gains,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
@@ -677,6 +677,11 @@ trait Num: Real<Ctx = ()> + Copy {
     fn log2_upper(self) -> f64;
     /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
     #[inline(always)]
+    /// `δ ← A·δ + B·Δc` along a chain (only `f64` deltas take chains).
+    fn apply_chain(c: &ChainStep, delta: &mut Cx<Self>, dc: &Cx<Self>) {
+        let of = |z: &Cx<f64>| Cx::new(Self::from_f64(z.re, &()), Self::from_f64(z.im, &()));
+        affine_step(&of(&c.a), &of(&c.b), delta, dc);
+    }
     fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
         let mut d = Cx::new(delta.re.fx(), delta.im.fx());
         b.apply(&mut d, dc_fx);
@@ -708,6 +713,10 @@ impl Num for f64 {
     fn log2_upper(self) -> f64 {
         // (f64's log2 is within an ulp; the margin covers it.)
         self.log2() + 1e-9
+    }
+    #[inline(always)]
+    fn apply_chain(c: &ChainStep, delta: &mut Cx<f64>, dc: &Cx<f64>) {
+        affine_step(&c.a, &c.b, delta, dc);
     }
     #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>) {
@@ -750,6 +759,13 @@ impl Num for Fx {
             f64::from(self.log2_floor()) + 1.0
         }
     }
+}
+
+/// A BLA jump: a tree entry, or a chain to the next dip.
+#[derive(Clone, Copy)]
+enum Jump<'a> {
+    Tree(&'a Bla),
+    Chain(&'a ChainStep),
 }
 
 /// Below this `|δ|²` (`|δ| ≈ 1e-145`) the `f64` loop's squared norms would underflow: the
@@ -999,11 +1015,12 @@ fn run<S: Scheme, R: Num>(
                 None
             };
             // (`Fx` deltas are below 1e-145: they pass every dip the tree's entries cover.)
-            if R::IS_F64 {
-                tab.chain(m, end, tree.map_or(0, |t| t.len), ok).or(tree)
+            let chain = if R::IS_F64 {
+                tab.chain(m, end, tree.map_or(0, |t| t.len), ok)
             } else {
-                tree
-            }
+                None
+            };
+            chain.map(Jump::Chain).or(tree.map(Jump::Tree))
         } else {
             None
         };
@@ -1018,13 +1035,22 @@ fn run<S: Scheme, R: Num>(
         {
             break Exit::Handoff;
         }
-        if let Some(b) = jump {
+        if let Some(jp) = jump {
             tmp = *dm.delta();
-            R::apply(b, &mut tmp, dm.dc(), &px.dc);
+            let len = match jp {
+                Jump::Tree(b) => {
+                    R::apply(b, &mut tmp, dm.dc(), &px.dc);
+                    b.len
+                }
+                Jump::Chain(c) => {
+                    R::apply_chain(c, &mut tmp, dm.dc());
+                    c.len
+                }
+            };
             dm.set_delta(&tmp);
-            m += b.len as usize;
-            k += b.len;
-            px.bla_steps += u64::from(b.len);
+            m += len as usize;
+            k += len;
+            px.bla_steps += u64::from(len);
             px.bla_jumps += 1;
         } else {
             dm.step::<S>(&orbit[m]);
