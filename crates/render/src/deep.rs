@@ -675,13 +675,14 @@ trait Num: Real<Ctx = ()> + Copy {
     fn within(nd: Self, r: &Rung) -> bool;
     /// An upper bound of `log2 self` (`−∞` for zero).
     fn log2_upper(self) -> f64;
-    /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
-    #[inline(always)]
     /// `δ ← A·δ + B·Δc` along a chain (only `f64` deltas take chains).
+    #[inline(always)]
     fn apply_chain(c: &ChainStep, delta: &mut Cx<Self>, dc: &Cx<Self>) {
         let of = |z: &Cx<f64>| Cx::new(Self::from_f64(z.re, &()), Self::from_f64(z.im, &()));
         affine_step(&of(&c.a), &of(&c.b), delta, dc);
     }
+    /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
+    #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
         let mut d = Cx::new(delta.re.fx(), delta.im.fx());
         b.apply(&mut d, dc_fx);
