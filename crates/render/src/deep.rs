@@ -666,8 +666,8 @@ impl WithScheme for Rows<'_, '_> {
 trait Num: Real<Ctx = ()> + Copy {
     const IS_F64: bool;
     fn steps(o: &ReferenceOrbit) -> &[RefStep<Self>];
-    /// The references' starts and the critical points of the glitch test, in this type.
-    /// and the smallest rebased `|δ|²` per start (`RowCtx::min_f64`).
+    /// The references' starts, the critical points of the glitch test and the smallest
+    /// rebased `|δ|²` per start (`RowCtx::min_f64`), in this type.
     fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Self>], &'a [Cx<Self>], &'a [Self]);
     fn of_fx(v: Fx) -> Self;
     fn fx(self) -> Fx;
@@ -838,29 +838,22 @@ fn floor_sq(p: &Cx<f64>) -> f64 {
 
 impl<'a> RowCtx<'a> {
     fn new(p: &'a Prepared) -> Self {
-        let min_f64: Vec<f64> = std::iter::once(if p.refs.is_empty() {
-            0.0
-        } else {
-            floor_sq(&p.start(0))
-        })
-        .chain(p.critical.iter().map(floor_sq))
-        .collect();
+        let starts_f64: Vec<Cx<f64>> = (0..p.refs.len()).map(|i| p.start(i)).collect();
+        let min_f64: Vec<f64> = std::iter::once(starts_f64.first().map_or(0.0, floor_sq))
+            .chain(p.critical.iter().map(floor_sq))
+            .collect();
+        let fx = |zs: &[Cx<f64>]| -> Vec<Cx<Fx>> {
+            zs.iter()
+                .map(|z| Cx::new(Fx::from(z.re), Fx::from(z.im)))
+                .collect()
+        };
         RowCtx {
             p,
             tau_sq: p.opts.glitch_tolerance * p.opts.glitch_tolerance,
-            starts_f64: (0..p.refs.len()).map(|i| p.start(i)).collect(),
-            starts_fx: (0..p.refs.len())
-                .map(|i| {
-                    let s = p.start(i);
-                    Cx::new(Fx::from(s.re), Fx::from(s.im))
-                })
-                .collect(),
+            starts_fx: fx(&starts_f64),
+            starts_f64,
+            crit_fx: fx(&p.critical),
             crit_f64: p.critical.clone(),
-            crit_fx: p
-                .critical
-                .iter()
-                .map(|c| Cx::new(Fx::from(c.re), Fx::from(c.im)))
-                .collect(),
             min_fx: min_f64.iter().map(|v| Fx::from(*v)).collect(),
             min_f64,
         }
