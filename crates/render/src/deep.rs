@@ -1229,10 +1229,16 @@ fn deep_row_avx2<S: Scheme>(
 /// `2^VECTOR_JUMP_LEVEL` steps is valid; shorter jumps save less than the hand-over costs.
 const VECTOR_JUMP_LEVEL: usize = 4;
 
-/// A pixel in a vector lane, with its scalar machines for the events.
+/// A pixel in a vector lane.
 struct Slot {
     px: Pixel,
     col: u32,
+}
+
+/// A lane's scalar machines for its pixels' events. They stay in place for the whole row (a
+/// new pixel only sets its `Δc`): moving them with the pixel cost a `memcpy` of a kilobyte
+/// per event.
+struct LaneMachines {
     d64: DeltaMachine<f64>,
     dfx: DeltaMachine<Fx>,
 }
@@ -1244,9 +1250,11 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 }
 
 /// One row: each pixel starts (and returns after every event) in scalar code, which does the
-/// BLA jumps, rebasing, glitch handling and `Fx` stretches; the plain `f64` steps in between run
-/// `L::LANES` pixels at a time, each at its own reference and index (the reference values are
-/// gathered per lane). A lane whose pixel finishes takes the row's next pixel. Every lane
+/// BLA jumps, rebasing onto critical points and at a reference's end, glitch handling and `Fx`
+/// stretches; the plain `f64` steps in between run `L::LANES` pixels at a time, each at its
+/// own reference and index (the reference values are gathered per lane). The commonest event,
+/// a rebase onto the main reference's start, happens in the lane (on 1e14 it was three of every
+/// four trips to scalar code). A lane whose pixel finishes takes the row's next pixel. Every lane
 /// computes the same `f64` operations as the scalar machine, so the counts do not depend on
 /// which lane or thread a pixel lands in.
 #[inline(always)]
@@ -1287,6 +1295,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let floor0 = splat(rc.min_f64[0]);
     // Idle lanes hold the main reference at index 0 (and read what an active lane reads).
     let idle: &[RefStep<f64>] = &p.reference(0).orbit.f64;
+    let (main_orbit, main_r2) = (idle, &p.reference(0).r2_handback[..]);
     let mut write = |col: u32, r: (u32, f32, u64)| {
         counts[col as usize] = r.0;
         smooth[col as usize] = r.1;
@@ -1295,7 +1304,11 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
 
     let mut next = 0u32;
     let mut slots: [Option<Slot>; 8] = Default::default();
-    let mut vm = DeltaMachine::<L>::new(&spec.params, &Cx::zero(&()), &());
+    let mut machines: [LaneMachines; 8] = std::array::from_fn(|_| LaneMachines {
+        d64: dm64.clone(),
+        dfx: dmfx.clone(),
+    });
+    let vm_blank = DeltaMachine::<L>::new(&spec.params, &Cx::zero(&()), &());
     let mut delta = Cx::new(splat(0.0), splat(0.0));
     let mut dc = delta;
     let mut bail_v = splat(f64::MAX);
@@ -1316,9 +1329,10 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             // The lane's pixel (if any) continues in scalar code; an empty lane takes the
             // next pixel. Either way until a pixel is ready for plain steps.
             let mut placed = false;
+            let lm = &mut machines[i];
             loop {
-                let mut slot = match slots[i].take() {
-                    Some(mut s) => {
+                let slot = match &mut slots[i] {
+                    Some(s) => {
                         s.px.delta =
                             Cx::new(Fx::from(delta.re.lane(i)), Fx::from(delta.im.lane(i)));
                         s
@@ -1327,15 +1341,13 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                         let col = next;
                         next += 1;
                         let px = start_pixel(p, &mut m64, row, col);
-                        let mut d64 = dm64.clone();
-                        d64.set_dc(&px.dc_f64);
-                        let mut dfx = dmfx.clone();
-                        dfx.set_dc(&px.dc);
-                        Slot { px, col, d64, dfx }
+                        lm.d64.set_dc(&px.dc_f64);
+                        lm.dfx.set_dc(&px.dc);
+                        slots[i].insert(Slot { px, col })
                     }
                     None => break,
                 };
-                let e = drive::<S>(rc, &mut slot.px, &mut slot.d64, &mut slot.dfx, vector);
+                let e = drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector);
                 if matches!(e, Exit::Handoff) {
                     let px = &slot.px;
                     delta = Cx::new(
@@ -1351,12 +1363,12 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     r2s[i] = &p.reference(px.j).r2_handback;
                     left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
-                    slots[i] = Some(slot);
                     placed = true;
                     break;
                 }
                 let col = slot.col;
                 write(col, finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t));
+                slots[i] = None;
             }
             if placed {
                 active |= 1 << i;
@@ -1374,13 +1386,17 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             break;
         }
         // Plain steps until some lane reaches a limit (known in advance) or raises an event.
-        let run_len = (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+        let mut run_len = (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+        // A fresh machine per run, used only in this loop: LLVM then keeps its registers in
+        // CPU registers (one machine live across the whole row stayed in memory, and every
+        // step's delta made store-to-load round trips).
+        let mut vm = vm_blank.clone();
         vm.set_delta(&delta);
         vm.set_dc(&dc);
         let mut done = 0usize;
         let mut x = Cx::new(splat(0.0), splat(0.0));
-        let (mut nx, mut nd, mut tt) = (splat(0.0), splat(0.0), splat(0.0));
-        let mut d = x;
+        let (mut nx, mut nd, mut tt, mut t0) = (splat(0.0), splat(0.0), splat(0.0), splat(0.0));
+        let (mut d, mut x0) = (x, x);
         let mut rs = RefStep { x, stages: [x, x] };
         let mut flagged = 0u64;
         // Each lane's reference values from its index on, as raw pointers: with slices every
@@ -1390,26 +1406,40 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         // lane reads (its results are masked out).
         let first = active.trailing_zeros() as usize;
         let src = |i: usize| if active >> i & 1 == 1 { i } else { first };
-        let cur: [*const RefStep<f64>; 8] =
+        // Lane `i` reads step `done` of its reference at `cur[i] + done`: the pointers are
+        // offset back by the number of steps done before the lane's last rebase (so
+        // `wrapping_add`: only the sums are in bounds).
+        let mut cur: [*const RefStep<f64>; 8] =
             std::array::from_fn(|i| orbits[src(i)][ms[src(i)]..].as_ptr());
-        let cur_r2: [*const f64; 8] = std::array::from_fn(|i| r2s[src(i)][ms[src(i)]..].as_ptr());
+        let mut cur_r2: [*const f64; 8] =
+            std::array::from_fn(|i| r2s[src(i)][ms[src(i)]..].as_ptr());
+        // Per lane: the `done` of its last rebase in this run (`usize::MAX`: none), and its
+        // iteration count when the run began.
+        let mut rebased_at = [usize::MAX; 8];
+        let k_at: [u32; 8] =
+            std::array::from_fn(|i| slots[i].as_ref().map_or(max_iter, |s| s.px.k));
+        let mut corrected = 0u64;
         debug_assert!((0..lanes).all(|i| run_len < orbits[src(i)].len() - ms[src(i)]));
         debug_assert!((0..lanes).all(|i| r2s[src(i)].len() == orbits[src(i)].len()));
         while done < run_len {
-            // SAFETY: `done < run_len`, in bounds as shown above.
-            let at = |i: usize| unsafe { &*cur[i].add(done) };
+            // SAFETY: `done < run_len`, in bounds as shown above (and after rebases below).
+            let at =
+                |cur: &[*const RefStep<f64>; 8], i: usize| unsafe { &*cur[i].wrapping_add(done) };
             // SAFETY: the radii are as long as their orbit.
-            let r2_at = |i: usize| unsafe { *cur_r2[i].add(done) };
-            rs.x = Cx::new(L::from_fn(|i| at(i).x.re), L::from_fn(|i| at(i).x.im));
+            let r2_at = |i: usize| unsafe { *cur_r2[i].wrapping_add(done) };
+            rs.x = Cx::new(
+                L::from_fn(|i| at(&cur, i).x.re),
+                L::from_fn(|i| at(&cur, i).x.im),
+            );
             x.assign_add(&rs.x, vm.delta());
             x.norm_sqr_into(&mut nx);
             let mut event = nx.nle_mask(&bail_v);
             vm.delta().norm_sqr_into(&mut nd);
             // A BLA jump is possible here: scalar code takes it.
             event |= nd.lt_mask(&L::from_fn(r2_at));
-            d.assign_sub(&x, &s0v);
-            d.norm_sqr_into(&mut tt);
-            event |= tt.lt_mask(&nd) & !tt.lt_mask(&floor0);
+            x0.assign_sub(&x, &s0v);
+            x0.norm_sqr_into(&mut t0);
+            let rebase = t0.lt_mask(&nd) & !t0.lt_mask(&floor0) & active;
             let mut crit_lim = nd;
             if !crit_refs {
                 crit_lim.mul_assign(&tau_v);
@@ -1420,13 +1450,53 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 event |= tt.lt_mask(&crit_lim);
             }
             if event & active != 0 {
-                flagged = event & active;
+                flagged = (event | rebase) & active;
                 break;
+            }
+            if rebase != 0 {
+                // Zhuoran's rebase onto the main reference's start, as scalar code would do
+                // it here: no critical point is nearer than the reference (else the lane
+                // would have raised an event), so the start is the only candidate; the
+                // new delta `x − s0` takes its step at index 0 now.
+                let mut lim = nd;
+                lim.mul_assign(&tau_v);
+                if p.main_is_critical {
+                    corrected |= t0.lt_mask(&lim) & rebase;
+                }
+                let old = *vm.delta();
+                let pick = |new: &L, old: &L| {
+                    L::from_fn(|i| {
+                        if rebase >> i & 1 == 1 {
+                            new.lane(i)
+                        } else {
+                            old.lane(i)
+                        }
+                    })
+                };
+                vm.set_delta(&Cx::new(pick(&x0.re, &old.re), pick(&x0.im, &old.im)));
+                for i in (0..lanes).filter(|i| rebase >> i & 1 == 1) {
+                    rebased_at[i] = done;
+                    cur[i] = main_orbit.as_ptr().wrapping_sub(done);
+                    cur_r2[i] = main_r2.as_ptr().wrapping_sub(done);
+                    // Steps left: to the reference's end or to max_iter, whichever is first.
+                    let budget = (max_iter - k_at[i]) as usize - done;
+                    left[i] = done + (main_orbit.len() - 1).min(budget);
+                }
+                // Idle lanes keep reading what the first active lane reads.
+                for l in (0..lanes).filter(|&l| active >> l & 1 == 0) {
+                    cur[l] = cur[first];
+                    cur_r2[l] = cur_r2[first];
+                }
+                run_len = (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+                rs.x = Cx::new(
+                    L::from_fn(|i| at(&cur, i).x.re),
+                    L::from_fn(|i| at(&cur, i).x.im),
+                );
             }
             for st in 0..ns {
                 rs.stages[st] = Cx::new(
-                    L::from_fn(|i| at(i).stages[st].re),
-                    L::from_fn(|i| at(i).stages[st].im),
+                    L::from_fn(|i| at(&cur, i).stages[st].re),
+                    L::from_fn(|i| at(&cur, i).stages[st].im),
                 );
             }
             vm.step::<S>(&rs);
@@ -1445,10 +1515,18 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 continue;
             }
             let slot = slots[i].as_mut().expect("active lane");
-            slot.px.m += done;
+            if rebased_at[i] == usize::MAX {
+                ms[i] += done;
+            } else {
+                ms[i] = done - rebased_at[i];
+                orbits[i] = main_orbit;
+                r2s[i] = main_r2;
+                slot.px.j = 0;
+                slot.px.corrected |= corrected >> i & 1 == 1;
+            }
+            slot.px.m = ms[i];
             slot.px.k += done as u32;
             slot.px.steps += done as u64;
-            ms[i] += done;
             left[i] -= done;
             if left[i] == 0 {
                 pending |= 1 << i;
