@@ -186,7 +186,7 @@ struct Reference {
     table: Option<BlaTable>,
     /// Per index, the larger `r²` of the tree entry of `2^VECTOR_JUMP_LEVEL` steps (where one
     /// starts) and of the chain if it is at least that long (0 without a table): the vector
-    /// lanes test it to hand a pixel back to scalar code when a long jump is possible.
+    /// lanes test it every step, and look a jump up only where a long one is possible.
     r2_handback: Vec<f64>,
     start: Cx<f64>,
     /// Julia images, references that never escape: [`suffix_gains`] along the orbit, so a
@@ -769,6 +769,53 @@ enum Jump<'a> {
     Chain(&'a ChainStep),
 }
 
+impl Jump<'_> {
+    /// `δ ← Aδ + BΔc`; the number of steps skipped.
+    #[inline(always)]
+    fn apply<R: Num>(self, delta: &mut Cx<R>, dc: &Cx<R>, dc_fx: &Cx<Fx>) -> u32 {
+        match self {
+            Jump::Tree(b) => {
+                R::apply(b, delta, dc, dc_fx);
+                b.len
+            }
+            Jump::Chain(c) => {
+                R::apply_chain(c, delta, dc);
+                c.len
+            }
+        }
+    }
+}
+
+/// The jump a delta with `|δ|² = nd` takes at reference index `m` without passing `end`: the
+/// longer of the tree's entry (at even indices) and the chain to the next dip, if either is
+/// valid (`jump_guard`: see [`BlaTable::jump_guard`]). None at index 0, where a pixel has just
+/// started or rebased.
+#[inline(always)]
+fn find_jump<R: Num>(
+    tab: &BlaTable,
+    m: usize,
+    end: usize,
+    nd: R,
+    jump_guard: f64,
+) -> Option<Jump<'_>> {
+    if m == 0 {
+        return None;
+    }
+    let ok = |r: &Rung| r.x2_max < jump_guard && R::within(nd, r);
+    let tree = if m & 1 == 0 {
+        tab.lookup(m, end, ok)
+    } else {
+        None
+    };
+    // (`Fx` deltas are below 1e-145: they pass every dip the tree's entries cover.)
+    let chain = if R::IS_F64 {
+        tab.chain(m, end, tree.map_or(0, |t| t.len), ok)
+    } else {
+        None
+    };
+    chain.map(Jump::Chain).or(tree.map(Jump::Tree))
+}
+
 /// Below this `|δ|²` (`|δ| ≈ 1e-145`) the `f64` loop's squared norms would underflow: the
 /// delta moves to `Fx`.
 const F64_LOW: f64 = 1e-290;
@@ -997,27 +1044,10 @@ fn run<S: Scheme, R: Num>(
                 rebased = true;
             }
         }
-        // The longer of the tree's entry (at even indices) and the chain to the next dip.
-        let jump = if m > 0
-            && let Some(tab) = table
-        {
+        let jump = table.and_then(|tab| {
             let end = (orbit.len() - 1).min(m + (max_iter - k) as usize);
-            let ok = |r: &Rung| r.x2_max < jump_guard && R::within(nd, r);
-            let tree = if m & 1 == 0 {
-                tab.lookup(m, end, ok)
-            } else {
-                None
-            };
-            // (`Fx` deltas are below 1e-145: they pass every dip the tree's entries cover.)
-            let chain = if R::IS_F64 {
-                tab.chain(m, end, tree.map_or(0, |t| t.len), ok)
-            } else {
-                None
-            };
-            chain.map(Jump::Chain).or(tree.map(Jump::Tree))
-        } else {
-            None
-        };
+            find_jump(tab, m, end, nd, jump_guard)
+        });
         // (Never right after a rebase: the lane would recompute the distances from the
         // rounded new delta and could ask for the same rebase again, forever.)
         if handoff
@@ -1031,16 +1061,7 @@ fn run<S: Scheme, R: Num>(
         }
         if let Some(jp) = jump {
             tmp = *dm.delta();
-            let len = match jp {
-                Jump::Tree(b) => {
-                    R::apply(b, &mut tmp, dm.dc(), &px.dc);
-                    b.len
-                }
-                Jump::Chain(c) => {
-                    R::apply_chain(c, &mut tmp, dm.dc());
-                    c.len
-                }
-            };
+            let len = jp.apply(&mut tmp, dm.dc(), &px.dc);
             dm.set_delta(&tmp);
             m += len as usize;
             k += len;
@@ -1225,8 +1246,8 @@ fn deep_row_avx2<S: Scheme>(
     deep_row_lanes::<S, crate::lanes::x86::F64x4>(rc, row, counts, smooth, totals)
 }
 
-/// Vector lanes hand a pixel to scalar code for BLA only where a jump of at least
-/// `2^VECTOR_JUMP_LEVEL` steps is valid; shorter jumps save less than the hand-over costs.
+/// Vector lanes look a BLA jump up only where one of at least `2^VECTOR_JUMP_LEVEL` steps is
+/// valid; shorter jumps save less than the lookup costs.
 const VECTOR_JUMP_LEVEL: usize = 4;
 
 /// A pixel in a vector lane.
@@ -1249,12 +1270,15 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
     L::from_fn(|k| if k == i { x } else { v.lane(k) })
 }
 
-/// One row: each pixel starts (and returns after every event) in scalar code, which does the
-/// BLA jumps, rebasing onto critical points and at a reference's end, glitch handling and `Fx`
-/// stretches; the plain `f64` steps in between run `L::LANES` pixels at a time, each at its
-/// own reference and index (the reference values are gathered per lane). The commonest event,
-/// a rebase onto the main reference's start, happens in the lane (on 1e14 it was three of every
-/// four trips to scalar code). A lane whose pixel finishes takes the row's next pixel. Every lane
+/// One row: each pixel starts (and returns after every rare event) in scalar code, which does
+/// the escapes, rebasing onto critical points and at a reference's end, glitch handling and
+/// `Fx` stretches; the plain `f64` steps in between run `L::LANES` pixels at a time, each at
+/// its own reference and index (the reference values are gathered per lane). The two common
+/// events stay in the lane: a rebase onto the main reference's start (on 1e14 three of every
+/// four trips to scalar code were for it), and BLA jumps (on 1e50 a trip every 15 steps: a
+/// chain to the next dip, two steps through it, the next chain), each lane jumping from its
+/// own index by the scalar code's rule ([`find_jump`]). A lane whose pixel finishes takes the
+/// row's next pixel. Every lane
 /// computes the same `f64` operations as the scalar machine, so the counts do not depend on
 /// which lane or thread a pixel lands in.
 #[inline(always)]
@@ -1316,6 +1340,14 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     // Per lane: index, reference, steps left before a reference end or max_iter.
     let idle_r2: &[f64] = &p.reference(0).r2_handback;
     let mut ms = [0usize; 8];
+    // Per lane: its reference, that reference's table (if BLA is on) and its pixel's guard
+    // against jumps over an escape.
+    let use_bla = p.opts.engine == Engine::Bla;
+    let table_of = |j: usize| p.reference(j).table.as_ref().filter(|_| use_bla);
+    let main_table = table_of(0);
+    let mut jrefs = [0usize; 8];
+    let mut tables: [Option<&BlaTable>; 8] = [None; 8];
+    let mut guards = [0.0f64; 8];
     let mut orbits: [&[RefStep<f64>]; 8] = [idle; 8];
     let mut r2s: [&[f64]; 8] = [idle_r2; 8];
     let mut left = [usize::MAX; 8];
@@ -1360,6 +1392,9 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     );
                     bail_v = with_lane(bail_v, i, px.bail_sq);
                     ms[i] = px.m;
+                    jrefs[i] = px.j;
+                    tables[i] = table_of(px.j);
+                    guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     r2s[i] = &p.reference(px.j).r2_handback;
                     left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
@@ -1406,23 +1441,27 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         // lane reads (its results are masked out).
         let first = active.trailing_zeros() as usize;
         let src = |i: usize| if active >> i & 1 == 1 { i } else { first };
-        // Lane `i` reads step `done` of its reference at `cur[i] + done`: the pointers are
-        // offset back by the number of steps done before the lane's last rebase (so
-        // `wrapping_add`: only the sums are in bounds).
+        // Lane `i` is at index `done + off[i]` of its reference (wrapping: after a rebase the
+        // offset is negative) and reads it at `cur[i] + done`; jumps add to both. Only the
+        // sums are in bounds, hence `wrapping_add`.
+        let mut off: [usize; 8] = std::array::from_fn(|i| ms[src(i)]);
         let mut cur: [*const RefStep<f64>; 8] =
             std::array::from_fn(|i| orbits[src(i)][ms[src(i)]..].as_ptr());
         let mut cur_r2: [*const f64; 8] =
             std::array::from_fn(|i| r2s[src(i)][ms[src(i)]..].as_ptr());
-        // Per lane: the `done` of its last rebase in this run (`usize::MAX`: none), and its
-        // iteration count when the run began.
-        let mut rebased_at = [usize::MAX; 8];
+        // Per lane: steps skipped by jumps and jumps taken in this run, and the iteration
+        // count when the run began.
+        let (mut skipped, mut jumps) = ([0u32; 8], [0u32; 8]);
         let k_at: [u32; 8] =
             std::array::from_fn(|i| slots[i].as_ref().map_or(max_iter, |s| s.px.k));
         let mut corrected = 0u64;
+        // Lanes whose lookup found no jump at their current index (until their next step).
+        let mut tried = 0u64;
         debug_assert!((0..lanes).all(|i| run_len < orbits[src(i)].len() - ms[src(i)]));
         debug_assert!((0..lanes).all(|i| r2s[src(i)].len() == orbits[src(i)].len()));
         while done < run_len {
-            // SAFETY: `done < run_len`, in bounds as shown above (and after rebases below).
+            // SAFETY: `done < run_len`, in bounds as shown above (and after rebases and jumps
+            // below, which keep `done + off[i] + left[i] − done` within the reference).
             let at =
                 |cur: &[*const RefStep<f64>; 8], i: usize| unsafe { &*cur[i].wrapping_add(done) };
             // SAFETY: the radii are as long as their orbit.
@@ -1435,8 +1474,8 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             x.norm_sqr_into(&mut nx);
             let mut event = nx.nle_mask(&bail_v);
             vm.delta().norm_sqr_into(&mut nd);
-            // A BLA jump is possible here: scalar code takes it.
-            event |= nd.lt_mask(&L::from_fn(r2_at));
+            // A jump of at least 2^VECTOR_JUMP_LEVEL steps may be valid here.
+            let bla = nd.lt_mask(&L::from_fn(r2_at)) & active & !tried;
             x0.assign_sub(&x, &s0v);
             x0.norm_sqr_into(&mut t0);
             let rebase = t0.lt_mask(&nd) & !t0.lt_mask(&floor0) & active;
@@ -1452,6 +1491,55 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             if event & active != 0 {
                 flagged = (event | rebase) & active;
                 break;
+            }
+            // BLA jumps, as scalar code would take them here (after the escape and glitch
+            // tests, never where the lane rebases). A lane that jumped is tested again at its
+            // new index before it steps: the run goes round without a step.
+            let bla = bla & !rebase;
+            if bla != 0 {
+                let (mut moved, mut switch) = (false, 0u64);
+                for i in (0..lanes).filter(|i| bla >> i & 1 == 1) {
+                    let m = done.wrapping_add(off[i]);
+                    let end = m + (left[i] - done);
+                    let jump =
+                        tables[i].and_then(|tab| find_jump(tab, m, end, nd.lane(i), guards[i]));
+                    let Some(jp) = jump else {
+                        tried |= 1 << i;
+                        continue;
+                    };
+                    let px = &slots[i].as_ref().expect("active lane").px;
+                    let dl = *vm.delta();
+                    let mut di = Cx::new(dl.re.lane(i), dl.im.lane(i));
+                    let dci = Cx::new(dc.re.lane(i), dc.im.lane(i));
+                    let len = jp.apply(&mut di, &dci, &px.dc) as usize;
+                    if !px.f64_ok(di.re * di.re + di.im * di.im, F64_LOW) {
+                        switch |= 1 << i;
+                    }
+                    vm.set_delta(&Cx::new(
+                        with_lane(dl.re, i, di.re),
+                        with_lane(dl.im, i, di.im),
+                    ));
+                    off[i] = off[i].wrapping_add(len);
+                    cur[i] = cur[i].wrapping_add(len);
+                    cur_r2[i] = cur_r2[i].wrapping_add(len);
+                    left[i] -= len;
+                    skipped[i] += len as u32;
+                    jumps[i] += 1;
+                    moved = true;
+                }
+                if moved {
+                    for l in (0..lanes).filter(|&l| active >> l & 1 == 0) {
+                        cur[l] = cur[first];
+                        cur_r2[l] = cur_r2[first];
+                    }
+                    run_len = (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+                    if switch != 0 {
+                        // Deltas that fell towards underflow continue in `Fx`.
+                        flagged = switch;
+                        break;
+                    }
+                    continue;
+                }
             }
             if rebase != 0 {
                 // Zhuoran's rebase onto the main reference's start, as scalar code would do
@@ -1475,11 +1563,13 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 };
                 vm.set_delta(&Cx::new(pick(&x0.re, &old.re), pick(&x0.im, &old.im)));
                 for i in (0..lanes).filter(|i| rebase >> i & 1 == 1) {
-                    rebased_at[i] = done;
+                    off[i] = 0usize.wrapping_sub(done);
                     cur[i] = main_orbit.as_ptr().wrapping_sub(done);
                     cur_r2[i] = main_r2.as_ptr().wrapping_sub(done);
+                    jrefs[i] = 0;
+                    tables[i] = main_table;
                     // Steps left: to the reference's end or to max_iter, whichever is first.
-                    let budget = (max_iter - k_at[i]) as usize - done;
+                    let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
                     left[i] = done + (main_orbit.len() - 1).min(budget);
                 }
                 // Idle lanes keep reading what the first active lane reads.
@@ -1501,6 +1591,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             }
             vm.step::<S>(&rs);
             done += 1;
+            tried = 0;
             vm.delta().norm_sqr_into(&mut nd);
             let below = nd.lt_mask(&low) & active;
             if below != 0 {
@@ -1515,18 +1606,19 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 continue;
             }
             let slot = slots[i].as_mut().expect("active lane");
-            if rebased_at[i] == usize::MAX {
-                ms[i] += done;
-            } else {
-                ms[i] = done - rebased_at[i];
-                orbits[i] = main_orbit;
-                r2s[i] = main_r2;
-                slot.px.j = 0;
-                slot.px.corrected |= corrected >> i & 1 == 1;
+            let px = &mut slot.px;
+            ms[i] = done.wrapping_add(off[i]);
+            if px.j != jrefs[i] {
+                px.j = jrefs[i];
+                orbits[i] = &p.reference(px.j).orbit.f64;
+                r2s[i] = &p.reference(px.j).r2_handback;
             }
-            slot.px.m = ms[i];
-            slot.px.k += done as u32;
-            slot.px.steps += done as u64;
+            px.corrected |= corrected >> i & 1 == 1;
+            px.m = ms[i];
+            px.k += done as u32 + skipped[i];
+            px.steps += done as u64;
+            px.bla_steps += u64::from(skipped[i]);
+            px.bla_jumps += u64::from(jumps[i]);
             left[i] -= done;
             if left[i] == 0 {
                 pending |= 1 << i;
