@@ -308,6 +308,9 @@ pub struct Prepared {
     mandelbrot: bool,
     /// `c` of the references (the centre for Mandelbrot images, the fixed `c` for Julia).
     c: Cx<Mpfr>,
+    /// `c` rounded to `f64` (every pixel's escape radius and colour start from it; converting
+    /// per pixel was 1.5 % of the 1e14 view).
+    c_f64: (f64, f64),
     /// The pixel-plane centre in MPFR.
     center: Cx<Mpfr>,
     z0: Cx<Mpfr>,
@@ -494,6 +497,7 @@ impl Prepared {
             opts,
             bits,
             mandelbrot,
+            c_f64: c.to_f64(),
             c,
             center,
             z0,
@@ -1164,7 +1168,7 @@ fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixe
 /// The pixel's own `c` in `f64` on `m64`: its escape radius and the colour's extra steps.
 fn set_pixel_c(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) {
     if p.mandelbrot {
-        let (cf, off) = (p.c.to_f64(), p.offset(row, col).to_f64());
+        let (cf, off) = (p.c_f64, p.offset(row, col).to_f64());
         m64.set_c(&Cx::new(cf.0 + off.0, cf.1 + off.1));
     }
 }
@@ -1292,7 +1296,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     const { assert!(L::LANES <= 8, "at most 8 lanes") };
     let p = rc.p;
     let spec = &p.spec;
-    let cf = p.c.to_f64();
+    let cf = p.c_f64;
     let mut m64 = Machine::<f64>::new(&spec.params, &Cx::new(cf.0, cf.1), &());
     let bail = spec.bailout.as_ref().map(|b| f64::from_decimal(b, &()));
     m64.set_user_bailout(bail.as_ref());
@@ -1672,7 +1676,7 @@ fn mpfr_pixel<S: Scheme>(p: &Prepared, row: u32, col: u32) -> (u32, Option<(f64,
 
 fn mpfr_row<S: Scheme>(p: &Prepared, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
     let spec = &p.spec;
-    let cf = p.c.to_f64();
+    let cf = p.c_f64;
     let mut m64 = Machine::<f64>::new(&spec.params, &Cx::new(cf.0, cf.1), &());
     let bail = spec.bailout.as_ref().map(|b| f64::from_decimal(b, &()));
     m64.set_user_bailout(bail.as_ref());
