@@ -1275,11 +1275,12 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 }
 
 /// One row: each pixel starts (and returns after every rare event) in scalar code, which does
-/// the escapes, rebasing onto critical points and at a reference's end, glitch handling and
-/// `Fx` stretches; the plain `f64` steps in between run `L::LANES` pixels at a time, each at
-/// its own reference and index (the reference values are gathered per lane). The two common
-/// events stay in the lane: a rebase onto the main reference's start (on 1e14 three of every
-/// four trips to scalar code were for it), and BLA jumps (on 1e50 a trip every 15 steps: a
+/// the escapes, rebasing onto critical points (and at a reference's end where `F` has
+/// critical points other than the main start), glitch handling and `Fx` stretches; the plain `f64` steps in between run `L::LANES` pixels at a time, each at
+/// its own reference and index (the reference values are gathered per lane). The common
+/// events stay in the lane: a rebase onto the main reference's start, when the pixel comes
+/// near it or at the reference's end (on 1e14 nine of every ten trips to scalar code were
+/// for these), and BLA jumps (on 1e50 a trip every 15 steps: a
 /// chain to the next dip, two steps through it, the next chain), each lane jumping from its
 /// own index by the scalar code's rule ([`find_jump`]). A lane whose pixel finishes takes the
 /// row's next pixel. Every lane
@@ -1355,6 +1356,21 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     let mut orbits: [&[RefStep<f64>]; 8] = [idle; 8];
     let mut r2s: [&[f64]; 8] = [idle_r2; 8];
     let mut left = [usize::MAX; 8];
+    // Lanes that run one step further than `left` says, to the last index of their
+    // reference, and rebase there themselves (Zhuoran's rebase at a reference's end). Only
+    // without critical points: then the main start is the only candidate, as in scalar code.
+    let mut wraps = 0u64;
+    let wrap_ok = critv.is_empty();
+    // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
+    // iterations left, and whether it wraps at the reference's end.
+    let limit = |len: usize, m: usize, iters: usize| -> (usize, bool) {
+        let to_end = len - 1 - m;
+        if wrap_ok && to_end < iters {
+            (to_end + 1, true)
+        } else {
+            (to_end.min(iters), false)
+        }
+    };
     // Lanes whose pixel must go (back) to scalar code: all, at first.
     let mut pending: u64 = (1u64 << lanes) - 1;
     loop {
@@ -1401,7 +1417,9 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     r2s[i] = &p.reference(px.j).r2_handback;
-                    left[i] = (orbits[i].len() - 1 - px.m).min((max_iter - px.k) as usize);
+                    let (l, w) = limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
+                    left[i] = l;
+                    wraps = wraps & !(1 << i) | u64::from(w) << i;
                     placed = true;
                     break;
                 }
@@ -1419,6 +1437,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 orbits[i] = idle;
                 r2s[i] = idle_r2;
                 left[i] = usize::MAX;
+                wraps &= !(1 << i);
             }
         }
         if active == 0 {
@@ -1482,7 +1501,18 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
             let bla = nd.lt_mask(&L::from_fn(r2_at)) & active & !tried;
             x0.assign_sub(&x, &s0v);
             x0.norm_sqr_into(&mut t0);
-            let rebase = t0.lt_mask(&nd) & !t0.lt_mask(&floor0) & active;
+            let mut rebase = t0.lt_mask(&nd) & !t0.lt_mask(&floor0) & active;
+            if done + 1 == run_len {
+                // Wrapping lanes at their reference's last index rebase whatever `|δ|`;
+                // below the start's floor only scalar code can settle the pixel.
+                let ended = (0..lanes)
+                    .filter(|&i| wraps >> i & 1 == 1 && left[i] == run_len)
+                    .fold(0u64, |e, i| e | 1 << i)
+                    & active;
+                let low_end = ended & t0.lt_mask(&floor0);
+                event |= low_end;
+                rebase |= ended & !low_end;
+            }
             let mut crit_lim = nd;
             if !crit_refs {
                 crit_lim.mul_assign(&tau_v);
@@ -1504,7 +1534,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                 let (mut moved, mut switch) = (false, 0u64);
                 for i in (0..lanes).filter(|i| bla >> i & 1 == 1) {
                     let m = done.wrapping_add(off[i]);
-                    let end = m + (left[i] - done);
+                    let end = m + (left[i] - done) - (wraps >> i & 1) as usize;
                     let jump =
                         tables[i].and_then(|tab| find_jump(tab, m, end, nd.lane(i), guards[i]));
                     let Some(jp) = jump else {
@@ -1574,7 +1604,9 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
                     tables[i] = main_table;
                     // Steps left: to the reference's end or to max_iter, whichever is first.
                     let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
-                    left[i] = done + (main_orbit.len() - 1).min(budget);
+                    let (l, w) = limit(main_orbit.len(), 0, budget);
+                    left[i] = done + l;
+                    wraps = wraps & !(1 << i) | u64::from(w) << i;
                 }
                 // Idle lanes keep reading what the first active lane reads.
                 for l in (0..lanes).filter(|&l| active >> l & 1 == 0) {
