@@ -1276,16 +1276,15 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 
 /// One row: each pixel starts (and returns after every rare event) in scalar code, which does
 /// the escapes, rebasing onto critical points (and at a reference's end where `F` has
-/// critical points other than the main start), glitch handling and `Fx` stretches; the plain `f64` steps in between run `L::LANES` pixels at a time, each at
-/// its own reference and index (the reference values are gathered per lane). The common
-/// events stay in the lane: a rebase onto the main reference's start, when the pixel comes
-/// near it or at the reference's end (on 1e14 nine of every ten trips to scalar code were
-/// for these), and BLA jumps (on 1e50 a trip every 15 steps: a
-/// chain to the next dip, two steps through it, the next chain), each lane jumping from its
-/// own index by the scalar code's rule ([`find_jump`]). A lane whose pixel finishes takes the
-/// row's next pixel. Every lane
-/// computes the same `f64` operations as the scalar machine, so the counts do not depend on
-/// which lane or thread a pixel lands in.
+/// critical points other than the main start), glitch handling and `Fx` stretches; the plain
+/// `f64` steps in between run `L::LANES` pixels at a time, each at its own reference and index
+/// (the reference values are gathered per lane). The common events stay in the lane: a rebase
+/// onto the main reference's start, when the pixel comes near it or at the reference's end
+/// (on 1e14 nine of every ten trips to scalar code were for these), and BLA jumps (on 1e50 a
+/// trip every 15 steps: a chain to the next dip, two steps through it, the next chain), each
+/// lane jumping from its own index by the scalar code's rule ([`find_jump`]). A lane whose
+/// pixel finishes takes the row's next pixel. Every lane computes the same `f64` operations as
+/// the scalar machine, so the counts do not depend on which lane or thread a pixel lands in.
 #[inline(always)]
 fn deep_row_lanes<S: Scheme, L: Simd>(
     rc: &RowCtx,
@@ -1459,8 +1458,9 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         let mut flagged = 0u64;
         // Each lane's reference values from its index on, as raw pointers: with slices every
         // gathered value paid a bounds check, 24 per step for Picard. In bounds: an active
-        // lane reads below `ms[i] + left[i] < orbits[i].len()` (`done < run_len ≤ left[i]`,
-        // and the radii are as long as their orbit); an idle lane reads what the first active
+        // lane reads below `ms[i] + left[i] ≤ orbits[i].len()` (`done < run_len ≤ left[i]`;
+        // `left` reaches the last index only for a wrapping lane, and the radii are as long as
+        // their orbit); an idle lane reads what the first active
         // lane reads (its results are masked out).
         let first = active.trailing_zeros() as usize;
         let src = |i: usize| if active >> i & 1 == 1 { i } else { first };
@@ -1480,7 +1480,7 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
         let mut corrected = 0u64;
         // Lanes whose lookup found no jump at their current index (until their next step).
         let mut tried = 0u64;
-        debug_assert!((0..lanes).all(|i| run_len < orbits[src(i)].len() - ms[src(i)]));
+        debug_assert!((0..lanes).all(|i| run_len <= orbits[src(i)].len() - ms[src(i)]));
         debug_assert!((0..lanes).all(|i| r2s[src(i)].len() == orbits[src(i)].len()));
         while done < run_len {
             // SAFETY: `done < run_len`, in bounds as shown above (and after rebases and jumps
