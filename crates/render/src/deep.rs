@@ -1280,7 +1280,7 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 /// `f64` steps in between run `L::LANES` pixels at a time, each at its own reference and index
 /// (the reference values are gathered per lane). The common events stay in the lane: a rebase
 /// onto the main reference's start, when the pixel comes near it or at the reference's end
-/// (on 1e14 nine of every ten trips to scalar code were for these), and BLA jumps (on 1e50 a
+/// (on 1e14 nine of every ten returns to scalar code were for these), and BLA jumps (on 1e50 a
 /// trip every 15 steps: a chain to the next dip, two steps through it, the next chain), each
 /// lane jumping from its own index by the scalar code's rule ([`find_jump`]). A lane whose
 /// pixel finishes takes the row's next pixel. Every lane computes the same `f64` operations as
