@@ -56,19 +56,6 @@ impl<R: Real> Cx<R> {
         self.im.set(&a.im);
     }
 
-    /// Exchanges registers `a` and `b` of a machine's register file, part by part. `<[T]>::swap`
-    /// moves a 64-byte `Cx` of vectors in chunks through the stack, which kept the whole
-    /// register file of the deep engine's lane loop in memory (every step's delta went through
-    /// several store-to-load round trips).
-    #[inline(always)]
-    pub fn swap_in(regs: &mut [Cx<R>], a: usize, b: usize) {
-        if a != b {
-            let [x, y] = regs.get_disjoint_mut([a, b]).expect("registers in range");
-            std::mem::swap(&mut x.re, &mut y.re);
-            std::mem::swap(&mut x.im, &mut y.im);
-        }
-    }
-
     #[inline(always)]
     pub fn is_finite(&self) -> bool {
         self.re.is_finite() && self.im.is_finite()

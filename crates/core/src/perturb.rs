@@ -139,7 +139,7 @@ impl<R: Real> Ops for DeltaMachine<R> {
 
     #[inline(always)]
     fn swap(&mut self, a: Reg, b: Reg) {
-        Cx::swap_in(&mut self.d, a as usize, b as usize);
+        self.d.swap(a as usize, b as usize);
     }
 
     #[inline(always)]
