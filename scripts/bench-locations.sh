@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Renders the standard deep-zoom benchmark views of ../shared/bench-locations (the classical
 # Mandelbrot set: --scheme picard) at 1280x720 with their max_iter, prints the wall time of the
-# whole process, and checks a 4x2 image of each view against direct per-pixel MPFR.
+# whole process, then renders each view again with --check-mpfr: CHECK (default 100) pixels
+# sampled from the 1280x720 image, recomputed in direct per-pixel MPFR. The check costs what
+# MPFR costs: about 0.07 s per pixel at 1e50, 1.7 s at 5e227, 5.5 s at 1e1086 (one core).
 #
-#   scripts/bench-locations.sh [DIR] [--no-check]
+#   [CHECK=N] scripts/bench-locations.sh [DIR] [--no-check]
 #
 # Needs the release binary (cargo build --release -p jungck-cli) and python3 (for 2/zoom).
 set -euo pipefail
@@ -12,7 +14,8 @@ check=${2:-}
 bin=${JUNGCK:-target/release/jungck}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-printf '%-13s %9s %8s  %s\n' view max_iter wall 'MPFR check (4x2 pixels)'
+n=${CHECK:-100}
+printf '%-13s %9s %8s  %s\n' view max_iter wall "MPFR check (sample of $n pixels)"
 for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
   t="$dir/$f.toml"
   [ -f "$t" ] || continue
@@ -28,9 +31,8 @@ for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
   wall=$(python3 -c "print(f'{$(date +%s.%N) - $start:.2f}')")
   verdict=skipped
   if [ "$check" != --no-check ]; then
-    "$bin" "${args[@]}" --width 4 --height 2 --out "$out/a.png" --counts "$out/a.npy"
-    "$bin" "${args[@]}" --width 4 --height 2 --out "$out/b.png" --counts "$out/b.npy" --engine mpfr
-    if cmp -s "$out/a.npy" "$out/b.npy"; then verdict="8/8 pixels equal"; else verdict="DIFFER"; fi
+    verdict=$("$bin" "${args[@]}" --width 1280 --height 720 --out "$out/$f.png" --check-mpfr "$n" \
+      | sed -n '1s/^MPFR check //p')
   fi
   printf '%-13s %9s %7ss  %s\n' "$f" "$it" "$wall" "$verdict"
 done

@@ -333,3 +333,58 @@ fn impossible_requests_are_refused_with_the_number() {
     let prep = Prepared::new(&s, opts(Engine::Bla), LIMIT, None).unwrap();
     assert!(prep.bits() < 300, "{}", prep.bits());
 }
+
+/// `--check-mpfr`'s sampled check reports exactly the sampled pixels where a full direct MPFR
+/// render differs: none for MPFR's own counts, and every pixel that was changed on purpose.
+#[test]
+fn the_sampled_mpfr_check_finds_exactly_the_differing_pixels() {
+    use jungck::render::check::{CheckControl, check_against_mpfr, sample_pixels};
+    let p = params(SchemeKind::Ishikawa, 3, "0.7", "0.4");
+    let c = boundary_point(&p, ("0", "0"), ("0.3", "8"), "1e-20", 2000);
+    let s = spec(&p, mandel(), &c, "1e-20", 24, 18, 2000);
+    let truth = render(&s, Engine::Mpfr);
+    let n = 150;
+    let sample = sample_pixels(24, 18, n);
+    let check = |counts: &Counts| {
+        check_against_mpfr(&s, None, counts, n, LIMIT, &CheckControl::default())
+            .unwrap()
+            .expect("not cancelled")
+    };
+    let clean = check(&truth);
+    assert_eq!((clean.sampled, clean.agreeing()), (n, n));
+    // Change every third sampled pixel and one pixel outside the sample.
+    let mut bad = truth.clone();
+    let changed: Vec<(u32, u32)> = sample.iter().copied().step_by(3).collect();
+    for &(r, col) in &changed {
+        bad.counts[r as usize * 24 + col as usize] += 1;
+    }
+    let outside = (0..18u32)
+        .flat_map(|r| (0..24u32).map(move |col| (r, col)))
+        .find(|px| !sample.contains(px))
+        .unwrap();
+    bad.counts[outside.0 as usize * 24 + outside.1 as usize] += 1;
+    let found = check(&bad);
+    let listed: Vec<(u32, u32)> = found.disagreements.iter().map(|d| (d.row, d.col)).collect();
+    assert_eq!(listed, changed);
+    assert!(found.disagreements.iter().all(|d| d.count == d.mpfr + 1));
+    // An engine's image: the check's verdict is the full comparison's on the sample.
+    let bla = render(&s, Engine::Bla);
+    let want: Vec<(u32, u32)> = sample
+        .iter()
+        .copied()
+        .filter(|&(r, col)| {
+            let i = r as usize * 24 + col as usize;
+            bla.counts[i] != truth.counts[i]
+        })
+        .collect();
+    let got: Vec<(u32, u32)> = check(&bla)
+        .disagreements
+        .iter()
+        .map(|d| (d.row, d.col))
+        .collect();
+    eprintln!(
+        "sampled check of the BLA image: {} of {n} differ",
+        got.len()
+    );
+    assert_eq!(got, want);
+}

@@ -94,7 +94,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<render_cmd::Interrupted>().is_some() {
+            if e.downcast_ref::<render_cmd::Interrupted>().is_some()
+                || e.downcast_ref::<render_cmd::CheckInterrupted>().is_some()
+            {
                 ExitCode::from(130)
             } else if e.downcast_ref::<args::UsageError>().is_some() {
                 ExitCode::from(2)

@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::{SchemeKind, SchemeParams};
+use jungck_render::check::{CheckControl, check_against_mpfr};
 use jungck_render::checkpoint;
 use jungck_render::colour::{Colouring, Palette, Scale, colourize};
 use jungck_render::deep::Prepared;
@@ -113,6 +114,18 @@ pub struct RunArgs {
     /// (default 2^-40; larger skips more and risks more pixels differing from perturbation).
     #[arg(long, value_parser = parse_epsilon, allow_hyphen_values = true)]
     pub bla_epsilon: Option<f64>,
+    /// After the render, recompute N pixels, sampled uniformly from the image, in direct
+    /// per-pixel MPFR and print how many agree, listing the ones that differ. The sample is
+    /// the same for every engine; it costs N MPFR pixels (--engine mpfr's speed).
+    #[arg(long, value_name = "N", value_parser = parse_check, allow_hyphen_values = true)]
+    pub check_mpfr: Option<usize>,
+}
+
+/// Most pixels `--check-mpfr` samples.
+pub const MAX_CHECK_PIXELS: u64 = 1_000_000;
+
+fn parse_check(s: &str) -> Result<usize, String> {
+    parse_whole(s, 1, MAX_CHECK_PIXELS, " of pixels").map(|v| v as usize)
 }
 
 fn parse_epsilon(s: &str) -> Result<f64, String> {
@@ -206,6 +219,29 @@ pub struct Interrupted {
     pub done: usize,
     pub total: usize,
     pub checkpoint: String,
+}
+
+/// Ctrl-C or SIGTERM during `--check-mpfr`, after the outputs were written (exit status 130).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "the MPFR check was interrupted after {done} of {total} pixels; the image and the counts \
+     are complete and written"
+)]
+pub struct CheckInterrupted {
+    pub done: usize,
+    pub total: usize,
+}
+
+/// A progress bar of `total` `unit`s with the elapsed time and an ETA.
+fn progress_bar(total: usize, unit: &str) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(total as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {unit}  {{elapsed_precise}} elapsed, ETA {{eta}}"
+        ))
+        .expect("valid template"),
+    );
+    b
 }
 
 /// Set by the Ctrl-C / SIGTERM handler; renders stop at the next batch of rows.
@@ -467,16 +503,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     let cp_error = std::sync::Mutex::new(None::<String>);
     let after = |p: &Partial| {
         if !run.quiet && start.elapsed().as_secs_f64() > 1.0 {
-            let b = bar.get_or_init(|| {
-                let b = indicatif::ProgressBar::new(total as u64);
-                b.set_style(
-                    indicatif::ProgressStyle::with_template(
-                        "{bar:40} {pos}/{len} rows  {elapsed_precise} elapsed, ETA {eta}",
-                    )
-                    .expect("valid template"),
-                );
-                b
-            });
+            let b = bar.get_or_init(|| progress_bar(total, "rows"));
             b.set_position(p.rows_done() as u64);
         }
         let mut last = last_cp.lock().expect("not poisoned");
@@ -558,6 +585,74 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
                 st.settled_pixels
             );
         }
+    }
+    if let Some(n) = run.check_mpfr {
+        check_mpfr(job, run, &counts, n, limit)?;
+    }
+    Ok(())
+}
+
+/// Disagreeing pixels `--check-mpfr` lists one by one.
+const LISTED_DISAGREEMENTS: usize = 20;
+
+/// `--check-mpfr N`: sampled pixels of the finished image against direct MPFR, reported on
+/// standard output (it is what the user asked for, so `-q` does not silence it).
+fn check_mpfr(
+    job: &Job,
+    run: &RunArgs,
+    counts: &jungck_render::Counts,
+    n: usize,
+    limit: u64,
+) -> Result<()> {
+    let start = std::time::Instant::now();
+    let total = n.min(counts.counts.len());
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let bar = std::sync::OnceLock::<indicatif::ProgressBar>::new();
+    let after = |d: usize| {
+        done.fetch_max(d, std::sync::atomic::Ordering::Relaxed);
+        if !run.quiet && start.elapsed().as_secs_f64() > 1.0 {
+            bar.get_or_init(|| progress_bar(total, "MPFR pixels"))
+                .set_position(d as u64);
+        }
+    };
+    let ctl = CheckControl {
+        cancel: Some(&CANCEL),
+        after_pixel: Some(&after),
+    };
+    let outcome = check_against_mpfr(&job.spec, run.precision, counts, n, limit, &ctl);
+    if let Some(b) = bar.get() {
+        b.finish_and_clear();
+    }
+    let check = match outcome {
+        Ok(Some(c)) => c,
+        Ok(None) | Err(jungck_render::DeepError::Cancelled) => {
+            return Err(CheckInterrupted {
+                done: done.into_inner(),
+                total,
+            }
+            .into());
+        }
+        Err(e) => return Err(UsageError(e.to_string()).into()),
+    };
+    println!(
+        "MPFR check ({} bits): {} of {} sampled pixels agree ({:.2} %) in {:.1} s",
+        check.bits,
+        check.agreeing(),
+        check.sampled,
+        check.percent(),
+        start.elapsed().as_secs_f64()
+    );
+    for d in check.disagreements.iter().take(LISTED_DISAGREEMENTS) {
+        println!(
+            "  row {}, col {}: count {}, MPFR {}",
+            d.row, d.col, d.count, d.mpfr
+        );
+    }
+    if check.disagreements.len() > LISTED_DISAGREEMENTS {
+        println!(
+            "  … and {} more",
+            check.disagreements.len() - LISTED_DISAGREEMENTS
+        );
     }
     Ok(())
 }

@@ -558,6 +558,7 @@ fn bad_render_requests_fail_before_touching_files() {
             "positive",
         ),
         (&["julia", "--max-iter", "0"], "from 1 to"),
+        (&["mandelbrot", "--check-mpfr", "0"], "from 1 to"),
         (&["julia", "--center", "0"], "both --center and --radius"),
         (&["julia", "--palette", "rainbow"], "must be one of"),
         (
@@ -585,6 +586,40 @@ fn bad_render_requests_fail_before_touching_files() {
     let o = jungck(&["mandelbrot", "--out", "/nonexistent/x.png"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("/nonexistent"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn check_mpfr_reports_the_sampled_pixels_on_stdout_even_when_quiet() {
+    let d = scratch("checkmpfr");
+    let out = d.join("deep.png");
+    let o = jungck(&[
+        "mandelbrot",
+        "--scheme",
+        "picard",
+        "--center=-1.7497219838672733402845167860981408+0.0000000000000000318721498132i",
+        "--radius",
+        "1e-30",
+        "--width",
+        "8",
+        "--height",
+        "6",
+        "--max-iter",
+        "3000",
+        "--check-mpfr",
+        "12",
+        "-q",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.starts_with("MPFR check ("), "{text}");
+    assert!(
+        text.contains("12 of 12 sampled pixels agree (100.00 %)"),
+        "{text}"
+    );
+    assert!(out.exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
 

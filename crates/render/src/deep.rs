@@ -580,6 +580,18 @@ impl Prepared {
     pub fn stats(&self) -> &DeepStats {
         &self.stats
     }
+
+    /// The count of pixel `(row, col)` in direct MPFR (the `mpfr` engine's pixel).
+    pub fn mpfr_count(&self, row: u32, col: u32) -> u32 {
+        struct One<'a>(&'a Prepared, u32, u32);
+        impl WithScheme for One<'_> {
+            type Output = u32;
+            fn run<S: Scheme>(self) -> u32 {
+                mpfr_pixel::<S>(self.0, self.1, self.2).0
+            }
+        }
+        dispatch(self.spec.params.kind, One(self, row, col))
+    }
 }
 
 /// Renders `spec` with a deep engine (validated against `memory_limit` bytes first).

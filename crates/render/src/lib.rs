@@ -4,6 +4,7 @@
 //! The deep engines (`deep`) take their reference orbits from `jungck-mpfr`; this crate never
 //! uses rug directly (see `docs/ARCHITECTURE.md`).
 
+pub mod check;
 pub mod checkpoint;
 pub mod colour;
 pub mod deep;
