@@ -402,21 +402,44 @@ pub struct BlaTable {
     /// climbed the tree's aligned levels again after it, several jumps per stretch between
     /// dips. A chain is one jump from wherever the pixel is to the next dip (the `1e50` view:
     /// dips every 112 steps, 4.7 tree jumps between two of them).
-    chains: Vec<ChainStep>,
+    chains: Vec<F64Jump>,
     /// The chains' lengths (0 where a chain's coefficients overflow `f64`), apart: most lookups need only this to see that the tree's entry
     /// is longer, and 4 bytes per index stay in cache where the keys do not.
     chain_lens: Vec<u32>,
     /// What the lookup of `chains[m]` tests, one cache line per index.
     chain_keys: Vec<ChainKey>,
+    /// `compact[l][i]`: `levels[l][i]` as an [`F64Jump`] (level 0 is empty: single steps are
+    /// never looked up).
+    compact: Vec<Vec<F64Jump>>,
 }
 
-/// A chain's coefficients and length. Chains serve `f64` deltas only, so `f64` copies are all
-/// they keep (40 bytes where a [`Bla`] takes 176).
+/// An affine jump `δ ← Aδ + BΔc` over `len` steps with `f64` coefficients: a chain (chains
+/// serve `f64` deltas only), or the compact copy of a tree entry that `f64` deltas read
+/// instead of the entry. 40 bytes where a [`Bla`] takes 176: a jump on the `1e50` view is
+/// bound by the latency of these reads, and one line holds the whole record (`len` 0: the
+/// coefficients do not fit `f64`).
 #[derive(Clone, Copy, Debug)]
-pub struct ChainStep {
+pub struct F64Jump {
     pub a: Cx<f64>,
     pub b: Cx<f64>,
     pub len: u32,
+}
+
+impl F64Jump {
+    fn of(b: &Bla) -> F64Jump {
+        match b.ab_f64 {
+            Some((a, bb)) => F64Jump {
+                a,
+                b: bb,
+                len: b.len,
+            },
+            None => F64Jump {
+                a: Cx::new(0.0, 0.0),
+                b: Cx::new(0.0, 0.0),
+                len: 0,
+            },
+        }
+    }
 }
 
 /// A chain's rung, and the radius of the chain followed by its dip's step: a delta
@@ -462,11 +485,11 @@ impl Rung {
 
 impl BlaTable {
     /// Bytes a table for `steps` reference steps takes: about two tree entries and one tree
-    /// rung per step, and one chain with its key and length.
+    /// rung and compact copy per step, and one chain with its key and length.
     pub fn bytes_for(steps: u64) -> u64 {
         let per_step = 2 * size_of::<Bla>()
             + size_of::<Rung>()
-            + size_of::<ChainStep>()
+            + 2 * size_of::<F64Jump>()
             + size_of::<ChainKey>()
             + 4;
         steps * per_step as u64
@@ -547,15 +570,13 @@ impl BlaTable {
                 }
             })
             .collect();
-        let chains: Vec<ChainStep> = full
+        let chains: Vec<F64Jump> = full.iter().map(F64Jump::of).collect();
+        let compact = levels
             .iter()
-            .map(|c| match c.ab_f64 {
-                Some((a, b)) => ChainStep { a, b, len: c.len },
-                None => ChainStep {
-                    a: Cx::new(0.0, 0.0),
-                    b: Cx::new(0.0, 0.0),
-                    len: 0,
-                },
+            .enumerate()
+            .map(|(l, level)| match l {
+                0 => Vec::new(),
+                _ => level.iter().map(F64Jump::of).collect(),
             })
             .collect();
         BlaTable {
@@ -564,6 +585,7 @@ impl BlaTable {
             chain_lens: chains.iter().map(|c| c.len).collect(),
             chains,
             chain_keys,
+            compact,
         }
     }
 
@@ -600,7 +622,7 @@ impl BlaTable {
         end: usize,
         longer_than: u32,
         within: impl Fn(&Rung) -> bool,
-    ) -> Option<&ChainStep> {
+    ) -> Option<&F64Jump> {
         let len = *self.chain_lens.get(m)?;
         if m == 0 || len < 2 || len <= longer_than || m + len as usize > end {
             return None;
@@ -663,6 +685,19 @@ impl BlaTable {
     /// that fails. Level 0 is never used: a single step is done exactly instead.
     #[inline(always)]
     pub fn lookup(&self, m: usize, end: usize, within: impl Fn(&Rung) -> bool) -> Option<&Bla> {
+        self.lookup_level(m, end, within)
+            .map(|l| &self.levels[l][m >> l])
+    }
+
+    /// The level of [`BlaTable::lookup`]'s entry (its length is `2^level`), to read the entry
+    /// or its [`BlaTable::compact`] copy.
+    #[inline(always)]
+    pub fn lookup_level(
+        &self,
+        m: usize,
+        end: usize,
+        within: impl Fn(&Rung) -> bool,
+    ) -> Option<usize> {
         let mut found = 0;
         for (i, r) in self.rungs_at(m).iter().enumerate() {
             if m + (2 << i) > end || !within(r) {
@@ -670,7 +705,13 @@ impl BlaTable {
             }
             found = i + 1;
         }
-        (found > 0).then(|| &self.levels[found][m >> found])
+        (found > 0).then_some(found)
+    }
+
+    /// The entry at `m` of `level ≥ 1` as an [`F64Jump`] (`len` 0 where it does not fit `f64`).
+    #[inline(always)]
+    pub fn compact(&self, level: usize, m: usize) -> &F64Jump {
+        &self.compact[level][m >> level]
     }
 }
 
@@ -1027,6 +1068,14 @@ mod tests {
                         found.map_or(0, |b| b.len),
                         if climb > 0 { 1 << climb } else { 0 }
                     );
+                    // What `f64` deltas read instead: the same entry's coefficients.
+                    let level = t.lookup_level(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
+                    assert_eq!(level.map(|l| 1 << l), found.map(|b| b.len));
+                    if let (Some(l), Some(b)) = (level, found) {
+                        let c = t.compact(l, m);
+                        let (a, bb) = b.ab_f64.expect("this orbit's entries fit f64");
+                        assert_eq!((c.a, c.b, c.len), (a, bb, b.len));
+                    }
                 }
             }
         }

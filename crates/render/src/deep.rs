@@ -24,8 +24,8 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
-    Bla, BlaSettings, BlaTable, ChainStep, DeltaMachine, PeriodDetector, RefStep, Rung,
-    affine_step, nucleus_offset, suffix_gains,
+    Bla, BlaSettings, BlaTable, DeltaMachine, F64Jump, PeriodDetector, RefStep, Rung, affine_step,
+    nucleus_offset, suffix_gains,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
@@ -691,9 +691,9 @@ trait Num: Real<Ctx = ()> + Copy {
     fn within(nd: Self, r: &Rung) -> bool;
     /// An upper bound of `log2 self` (`−∞` for zero).
     fn log2_upper(self) -> f64;
-    /// `δ ← A·δ + B·Δc` along a chain (only `f64` deltas take chains).
+    /// `δ ← A·δ + B·Δc` of an [`F64Jump`] (only `f64` deltas take them).
     #[inline(always)]
-    fn apply_chain(c: &ChainStep, delta: &mut Cx<Self>, dc: &Cx<Self>) {
+    fn apply_f64(c: &F64Jump, delta: &mut Cx<Self>, dc: &Cx<Self>) {
         let of = |z: &Cx<f64>| Cx::new(Self::from_f64(z.re, &()), Self::from_f64(z.im, &()));
         affine_step(&of(&c.a), &of(&c.b), delta, dc);
     }
@@ -732,7 +732,7 @@ impl Num for f64 {
         self.log2() + 1e-9
     }
     #[inline(always)]
-    fn apply_chain(c: &ChainStep, delta: &mut Cx<f64>, dc: &Cx<f64>) {
+    fn apply_f64(c: &F64Jump, delta: &mut Cx<f64>, dc: &Cx<f64>) {
         affine_step(&c.a, &c.b, delta, dc);
     }
     #[inline(always)]
@@ -778,11 +778,12 @@ impl Num for Fx {
     }
 }
 
-/// A BLA jump: a tree entry, or a chain to the next dip.
+/// A BLA jump: a tree entry, or (for `f64` deltas) a chain to the next dip or a tree entry's
+/// compact copy.
 #[derive(Clone, Copy)]
 enum Jump<'a> {
     Tree(&'a Bla),
-    Chain(&'a ChainStep),
+    F64(&'a F64Jump),
 }
 
 impl Jump<'_> {
@@ -794,8 +795,8 @@ impl Jump<'_> {
                 R::apply(b, delta, dc, dc_fx);
                 b.len
             }
-            Jump::Chain(c) => {
-                R::apply_chain(c, delta, dc);
+            Jump::F64(c) => {
+                R::apply_f64(c, delta, dc);
                 c.len
             }
         }
@@ -819,17 +820,24 @@ fn find_jump<R: Num>(
     }
     let ok = |r: &Rung| r.x2_max < jump_guard && R::within(nd, r);
     let tree = if m & 1 == 0 {
-        tab.lookup(m, end, ok)
+        tab.lookup_level(m, end, ok)
     } else {
         None
     };
     // (`Fx` deltas are below 1e-145: they pass every dip the tree's entries cover.)
-    let chain = if R::IS_F64 {
-        tab.chain(m, end, tree.map_or(0, |t| t.len), ok)
-    } else {
-        None
-    };
-    chain.map(Jump::Chain).or(tree.map(Jump::Tree))
+    if R::IS_F64
+        && let Some(c) = tab.chain(m, end, tree.map_or(0, |l| 1 << l), ok)
+    {
+        return Some(Jump::F64(c));
+    }
+    let l = tree?;
+    if R::IS_F64 {
+        let c = tab.compact(l, m);
+        if c.len != 0 {
+            return Some(Jump::F64(c));
+        }
+    }
+    Some(Jump::Tree(&tab.levels[l][m >> l]))
 }
 
 /// Below this `|δ|²` (`|δ| ≈ 1e-145`) the `f64` loop's squared norms would underflow: the
