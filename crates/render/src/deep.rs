@@ -36,8 +36,8 @@ use jungck_mpfr::reference::{
 };
 use jungck_mpfr::{MAX_PRECISION, Mpfr};
 use rayon::prelude::*;
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Mutex, OnceLock};
 
 /// Which engine renders the pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -215,8 +215,8 @@ struct RefMaker {
 }
 
 impl RefMaker {
-    /// The reference started at critical point `p`, to max_iter steps.
-    fn critical(&self, p: Cx<f64>) -> Reference {
+    /// The reference started at critical point `p`, to max_iter steps (`None` if cancelled).
+    fn critical(&self, p: Cx<f64>, cancel: Option<&AtomicBool>) -> Option<Reference> {
         let bits = self.bits;
         let s = Cx::new(Mpfr::from_f64(p.re, &bits), Mpfr::from_f64(p.im, &bits));
         let orbit = reference_orbit(
@@ -225,10 +225,9 @@ impl RefMaker {
             &s,
             self.max_iter,
             self.bailout.as_ref(),
-            None,
-        )
-        .expect("not cancellable");
-        self.finish(orbit)
+            cancel,
+        )?;
+        Some(self.finish(orbit))
     }
 
     /// The tables and per-index data of a computed orbit.
@@ -319,6 +318,9 @@ pub struct Prepared {
     /// The references' `c` minus the view's (non-zero when a nucleus is the reference).
     shift: Cx<Fx>,
     refs: Vec<OnceLock<Reference>>,
+    /// Held while a critical-point reference is built (the others wait for it, as they would
+    /// in `OnceLock::get_or_init`, but a cancelled build leaves the slot empty).
+    building: Mutex<()>,
     maker: RefMaker,
     /// Critical points of `F` at `c` that are not the first reference's start, for the test.
     critical: Vec<Cx<f64>>,
@@ -504,6 +506,7 @@ impl Prepared {
             step,
             shift,
             refs,
+            building: Mutex::new(()),
             maker,
             critical,
             main_is_critical,
@@ -511,10 +514,26 @@ impl Prepared {
         })
     }
 
-    /// Reference `i` (0 the main one, `i ≥ 1` the one from critical point `i − 1`), computed
-    /// the first time a pixel asks for it (by one thread; the others wait for it).
+    /// Reference `i` (0 the main one, `i ≥ 1` the one from critical point `i − 1`) where it
+    /// has been computed: the main one always, a critical point's once a pixel rebased onto it
+    /// ([`Prepared::reference_or_build`]).
     fn reference(&self, i: usize) -> &Reference {
-        self.refs[i].get_or_init(|| self.maker.critical(self.critical[i - 1]))
+        self.refs[i].get().expect("built before any pixel is on it")
+    }
+
+    /// Reference `i`, computed the first time a pixel asks for it (by one thread; the others
+    /// wait for it). `None` when `cancel` stops the computation (up to max_iter MPFR steps):
+    /// the pixel is then abandoned and its batch discarded (`run_batches`).
+    fn reference_or_build(&self, i: usize, cancel: Option<&AtomicBool>) -> Option<&Reference> {
+        if let Some(r) = self.refs[i].get() {
+            return Some(r);
+        }
+        let _one = self.building.lock().unwrap_or_else(|e| e.into_inner());
+        if self.refs[i].get().is_none() {
+            let r = self.maker.critical(self.critical[i - 1], cancel)?;
+            let _ = self.refs[i].set(r);
+        }
+        self.refs[i].get()
     }
 
     /// Where reference `i` starts, without computing it.
@@ -550,7 +569,7 @@ impl Prepared {
     ) -> Result<bool, ViewError> {
         let totals = Totals::default();
         let this = &*self;
-        let rc = RowCtx::new(this);
+        let rc = RowCtx::new(this, ctl.cancel);
         let done = run_batches(&this.spec, partial, ctl, |rows| {
             dispatch(
                 this.spec.params.kind,
@@ -886,6 +905,8 @@ enum Exit {
 /// What every pixel of a row reads, in both number types.
 struct RowCtx<'a> {
     p: &'a Prepared,
+    /// The render's cancel flag, for the lazy reference builds.
+    cancel: Option<&'a AtomicBool>,
     tau_sq: f64,
     starts_f64: Vec<Cx<f64>>,
     starts_fx: Vec<Cx<Fx>>,
@@ -908,7 +929,7 @@ fn floor_sq(p: &Cx<f64>) -> f64 {
 }
 
 impl<'a> RowCtx<'a> {
-    fn new(p: &'a Prepared) -> Self {
+    fn new(p: &'a Prepared, cancel: Option<&'a AtomicBool>) -> Self {
         let starts_f64: Vec<Cx<f64>> = (0..p.refs.len()).map(|i| p.start(i)).collect();
         let min_f64: Vec<f64> = std::iter::once(starts_f64.first().map_or(0.0, floor_sq))
             .chain(p.critical.iter().map(floor_sq))
@@ -920,6 +941,7 @@ impl<'a> RowCtx<'a> {
         };
         RowCtx {
             p,
+            cancel,
             tau_sq: p.opts.glitch_tolerance * p.opts.glitch_tolerance,
             starts_fx: fx(&starts_f64),
             starts_f64,
@@ -1055,11 +1077,14 @@ fn run<S: Scheme, R: Num>(
             }
             px.corrected |= glitch_crit || glitch_main && best.is_some();
             if let Some((i, _)) = best {
+                let Some(r) = p.reference_or_build(i, rc.cancel) else {
+                    break 'pixel Exit::MaxIter;
+                };
                 tmp.assign_sub(&x, &starts[i]);
                 dm.set_delta(&tmp);
                 j = i;
                 m = 0;
-                rf = p.reference(i);
+                rf = r;
                 orbit = R::steps(&rf.orbit);
                 table = rf.table.as_ref().filter(|_| use_bla);
                 gains = &rf.gains[..];
@@ -1944,4 +1969,47 @@ fn mpfr_row<S: Scheme>(p: &Prepared, row: u32, counts: &mut [u32], smooth: &mut 
         *sm = x.map_or(f32::NAN, |x| smooth_value::<S>(&mut m64, k, x, ln_d));
     }
     steps
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::view::View;
+    use jungck_core::SchemeKind;
+
+    /// Mann's `F` (α = 0.6) has a critical point at `−(1−α)/(2α) = −1/3`, away from the main
+    /// start 0, so it gets a reference of its own when a pixel first needs it.
+    fn mann_view() -> RenderSpec {
+        let d = |s: &str| s.parse().unwrap();
+        RenderSpec {
+            params: SchemeParams::new(SchemeKind::Mann, 2, d("0.6"), d("1"), d("1")).unwrap(),
+            plane: Plane::Mandelbrot {
+                z0: ComplexDecimal::zero(),
+            },
+            view: View {
+                center: "-0.75+0.1i".parse().unwrap(),
+                radius: d("1e-30"),
+                width: 4,
+                height: 4,
+            },
+            max_iter: 500,
+            bailout: None,
+        }
+    }
+
+    #[test]
+    fn a_cancelled_critical_reference_is_not_kept_and_builds_later() {
+        let p = Prepared::new(&mann_view(), DeepOptions::default(), 1 << 30, None).unwrap();
+        assert_eq!(p.critical.len(), 1, "{:?}", p.critical);
+        assert!(p.refs[1].get().is_none(), "lazy");
+        let raised = AtomicBool::new(true);
+        assert!(p.reference_or_build(1, Some(&raised)).is_none());
+        assert!(p.refs[1].get().is_none(), "a cancelled build leaves the slot empty");
+        let r = p.reference_or_build(1, None).expect("not cancelled");
+        assert_eq!(r.start, p.critical[0]);
+        assert!(r.orbit.len() > 1);
+        // Built once: a raised flag no longer matters.
+        let again = p.reference_or_build(1, Some(&raised)).expect("already built");
+        assert!(std::ptr::eq(r, again));
+    }
 }

@@ -184,7 +184,8 @@ pub struct RenderControl<'a> {
 }
 
 /// Renders the rows of `partial` that are not done yet, in batches of rows spread over the
-/// cores; stops early (returning `Ok(false)`) when the cancel flag is raised.
+/// cores; stops early (returning `Ok(false)`) when the cancel flag is raised, without the
+/// batch in progress.
 pub fn render_into(
     spec: &RenderSpec,
     opts: EngineOptions,
@@ -258,11 +259,12 @@ pub(crate) fn run_batches(
     // Batches of a few rows per core keep cancellation and checkpoints prompt.
     let batch = (rayon::current_num_threads() * 4).max(1);
     let todo: Vec<usize> = (0..h).filter(|&r| !partial.done[r]).collect();
-    for chunk in todo.chunks(batch) {
-        if ctl
-            .cancel
+    let cancelled = || {
+        ctl.cancel
             .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
-        {
+    };
+    for chunk in todo.chunks(batch) {
+        if cancelled() {
             return Ok(false);
         }
         let Partial { counts, done } = partial;
@@ -281,6 +283,11 @@ pub(crate) fn run_batches(
             }
         }
         counts.iterations += work(rows);
+        // Cancelled while the batch ran: its rows may be incomplete (a deep pixel gives up
+        // when the reference it needs stops computing), so none of them counts as done.
+        if cancelled() {
+            return Ok(false);
+        }
         for &r in chunk {
             done[r] = true;
         }
@@ -688,4 +695,59 @@ pub fn count_scalar(spec: &RenderSpec, point: (f64, f64)) -> u32 {
         }
     }
     dispatch(spec.params.kind, One(spec, point))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::view::{Plane, View};
+    use jungck_core::{ComplexDecimal, SchemeKind, SchemeParams};
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    fn spec(height: u32) -> RenderSpec {
+        let d = |s: &str| s.parse().unwrap();
+        RenderSpec {
+            params: SchemeParams::new(SchemeKind::Picard, 2, d("1"), d("1"), d("1")).unwrap(),
+            plane: Plane::Mandelbrot {
+                z0: ComplexDecimal::zero(),
+            },
+            view: View {
+                center: ComplexDecimal::zero(),
+                radius: d("2"),
+                width: 3,
+                height,
+            },
+            max_iter: 10,
+            bailout: None,
+        }
+    }
+
+    #[test]
+    fn a_batch_cancelled_while_it_runs_does_not_count_as_done() {
+        let batch = rayon::current_num_threads() * 4;
+        let s = spec(3 * batch as u32);
+        let flag = AtomicBool::new(false);
+        let ctl = RenderControl {
+            cancel: Some(&flag),
+            after_batch: None,
+        };
+        let mut partial = Partial::new_unchecked(&s);
+        let mut batches = 0;
+        let complete = run_batches(&s, &mut partial, &ctl, |rows| {
+            batches += 1;
+            if batches == 2 {
+                flag.store(true, Ordering::Relaxed);
+            }
+            rows.len() as u64
+        })
+        .unwrap();
+        assert!(!complete);
+        assert_eq!(batches, 2);
+        assert_eq!(partial.rows_done(), batch, "only the batch finished before the flag");
+        assert!(partial.done[..batch].iter().all(|&d| d));
+        // Lowered again, the rest is done, the discarded batch included.
+        flag.store(false, Ordering::Relaxed);
+        assert!(run_batches(&s, &mut partial, &ctl, |rows| rows.len() as u64).unwrap());
+        assert!(partial.is_complete());
+    }
 }
