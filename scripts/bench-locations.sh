@@ -3,7 +3,7 @@
 # Mandelbrot set: --scheme picard) at 1280x720 with their max_iter, prints the wall time of the
 # whole process, then renders each view again with --check-mpfr: CHECK (default 100) pixels
 # sampled from the 1280x720 image, recomputed in direct per-pixel MPFR. The check costs what
-# MPFR costs: about 0.07 s per pixel at 1e50, 1.7 s at 5e227, 5.5 s at 1e1086 (one core).
+# MPFR costs: about 0.06 s per pixel and core at 1e50, 0.9 s at 5e227, 3.2 s at 1e1086.
 #
 #   [CHECK=N] scripts/bench-locations.sh [DIR] [--no-check]
 #
