@@ -1974,27 +1974,13 @@ fn mpfr_row<S: Scheme>(p: &Prepared, row: u32, counts: &mut [u32], smooth: &mut 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::View;
+    use crate::view::test_spec;
     use jungck_core::SchemeKind;
 
     /// Mann's `F` (α = 0.6) has a critical point at `−(1−α)/(2α) = −1/3`, away from the main
     /// start 0, so it gets a reference of its own when a pixel first needs it.
     fn mann_view() -> RenderSpec {
-        let d = |s: &str| s.parse().unwrap();
-        RenderSpec {
-            params: SchemeParams::new(SchemeKind::Mann, 2, d("0.6"), d("1"), d("1")).unwrap(),
-            plane: Plane::Mandelbrot {
-                z0: ComplexDecimal::zero(),
-            },
-            view: View {
-                center: "-0.75+0.1i".parse().unwrap(),
-                radius: d("1e-30"),
-                width: 4,
-                height: 4,
-            },
-            max_iter: 500,
-            bailout: None,
-        }
+        test_spec(SchemeKind::Mann, "0.6", "-0.75+0.1i", "1e-30", (4, 4), 500)
     }
 
     #[test]
@@ -2004,12 +1990,17 @@ mod tests {
         assert!(p.refs[1].get().is_none(), "lazy");
         let raised = AtomicBool::new(true);
         assert!(p.reference_or_build(1, Some(&raised)).is_none());
-        assert!(p.refs[1].get().is_none(), "a cancelled build leaves the slot empty");
+        assert!(
+            p.refs[1].get().is_none(),
+            "a cancelled build leaves the slot empty"
+        );
         let r = p.reference_or_build(1, None).expect("not cancelled");
         assert_eq!(r.start, p.critical[0]);
         assert!(r.orbit.len() > 1);
         // Built once: a raised flag no longer matters.
-        let again = p.reference_or_build(1, Some(&raised)).expect("already built");
+        let again = p
+            .reference_or_build(1, Some(&raised))
+            .expect("already built");
         assert!(std::ptr::eq(r, again));
     }
 }

@@ -700,32 +700,14 @@ pub fn count_scalar(spec: &RenderSpec, point: (f64, f64)) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::{Plane, View};
-    use jungck_core::{ComplexDecimal, SchemeKind, SchemeParams};
+    use crate::view::test_spec;
+    use jungck_core::SchemeKind;
     use std::sync::atomic::{AtomicBool, Ordering};
-
-    fn spec(height: u32) -> RenderSpec {
-        let d = |s: &str| s.parse().unwrap();
-        RenderSpec {
-            params: SchemeParams::new(SchemeKind::Picard, 2, d("1"), d("1"), d("1")).unwrap(),
-            plane: Plane::Mandelbrot {
-                z0: ComplexDecimal::zero(),
-            },
-            view: View {
-                center: ComplexDecimal::zero(),
-                radius: d("2"),
-                width: 3,
-                height,
-            },
-            max_iter: 10,
-            bailout: None,
-        }
-    }
 
     #[test]
     fn a_batch_cancelled_while_it_runs_does_not_count_as_done() {
         let batch = rayon::current_num_threads() * 4;
-        let s = spec(3 * batch as u32);
+        let s = test_spec(SchemeKind::Picard, "1", "0", "2", (3, 3 * batch as u32), 10);
         let flag = AtomicBool::new(false);
         let ctl = RenderControl {
             cancel: Some(&flag),
@@ -743,7 +725,11 @@ mod tests {
         .unwrap();
         assert!(!complete);
         assert_eq!(batches, 2);
-        assert_eq!(partial.rows_done(), batch, "only the batch finished before the flag");
+        assert_eq!(
+            partial.rows_done(),
+            batch,
+            "only the batch finished before the flag"
+        );
         assert!(partial.done[..batch].iter().all(|&d| d));
         // Lowered again, the rest is done, the discarded batch included.
         flag.store(false, Ordering::Relaxed);

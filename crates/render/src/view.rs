@@ -239,6 +239,33 @@ pub fn default_memory_limit() -> u64 {
         .unwrap_or(4 << 30)
 }
 
+/// A Mandelbrot-plane spec (from `z0 = 0`, proven escape radius) for the crate's unit tests.
+#[cfg(test)]
+pub(crate) fn test_spec(
+    kind: jungck_core::SchemeKind,
+    alpha: &str,
+    center: &str,
+    radius: &str,
+    (width, height): (u32, u32),
+    max_iter: u32,
+) -> RenderSpec {
+    let d = |s: &str| s.parse::<Decimal>().unwrap();
+    RenderSpec {
+        params: SchemeParams::new(kind, 2, d(alpha), d("1"), d("1")).unwrap(),
+        plane: Plane::Mandelbrot {
+            z0: ComplexDecimal::zero(),
+        },
+        view: View {
+            center: center.parse().unwrap(),
+            radius: d(radius),
+            width,
+            height,
+        },
+        max_iter,
+        bailout: None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
