@@ -679,18 +679,12 @@ impl BlaTable {
         bail_sq / ((1.0 + 3.0 * epsilon).powi(2) * (1.0 + 1e-9))
     }
 
-    /// The longest entry that starts at reference index `m`, ends by index `end` and is valid
-    /// (`within` its rung: `|δ| < r`, and no escape skipped). A merged entry's radius is at
-    /// most its first half's, so the search climbs from level 1 and stops at the first level
-    /// that fails. Level 0 is never used: a single step is done exactly instead.
-    #[inline(always)]
-    pub fn lookup(&self, m: usize, end: usize, within: impl Fn(&Rung) -> bool) -> Option<&Bla> {
-        self.lookup_level(m, end, within)
-            .map(|l| &self.levels[l][m >> l])
-    }
-
-    /// The level of [`BlaTable::lookup`]'s entry (its length is `2^level`), to read the entry
-    /// or its [`BlaTable::compact`] copy.
+    /// The level of the longest entry that starts at reference index `m`, ends by index `end`
+    /// and is valid (`within` its rung: `|δ| < r`, and no escape skipped); the entry is
+    /// `levels[level][m >> level]`, `2^level` steps long, and `f64` deltas read its
+    /// [`BlaTable::compact`] copy. A merged entry's radius is at most its first half's, so the
+    /// search climbs from level 1 and stops at the first level that fails. Level 0 is never
+    /// used: a single step is done exactly instead.
     #[inline(always)]
     pub fn lookup_level(
         &self,
@@ -1058,7 +1052,8 @@ mod tests {
                 assert_eq!(have, want, "orbit of {len} steps, start {m}");
                 // The lookup takes the longest entry whose rung and all below it pass.
                 for limit in [0.0, 1e-12, 1e-6, 1.0] {
-                    let found = t.lookup(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
+                    let level = t.lookup_level(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
+                    let found = level.map(|l| &t.levels[l][m >> l]);
                     let climb = want.iter().take_while(|(r2, _)| *r2 > limit).count();
                     let climb = (1..=climb)
                         .rev()
@@ -1069,7 +1064,6 @@ mod tests {
                         if climb > 0 { 1 << climb } else { 0 }
                     );
                     // What `f64` deltas read instead: the same entry's coefficients.
-                    let level = t.lookup_level(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
                     assert_eq!(level.map(|l| 1 << l), found.map(|b| b.len));
                     if let (Some(l), Some(b)) = (level, found) {
                         let c = t.compact(l, m);

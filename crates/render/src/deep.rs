@@ -1624,10 +1624,10 @@ fn deep_row_lanes<S: Scheme, L: Simd>(
     // without critical points: then the main start is the only candidate, as in scalar code.
     let mut wraps = 0u64;
     let wrap_ok = critv.is_empty();
-    // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
-    // iterations left, and whether it wraps at the reference's end.
     // The steps before the first lane reaches its limit.
     let shortest = |left: &[usize; 8]| (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+    // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
+    // iterations left, and whether it wraps at the reference's end.
     let limit = |len: usize, m: usize, iters: usize| -> (usize, bool) {
         let to_end = len - 1 - m;
         if wrap_ok && to_end < iters {
