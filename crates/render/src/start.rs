@@ -44,8 +44,28 @@ const F64_MIN_T: f64 = 1e-250;
 pub struct CommonStart {
     pub k: u32,
     pub m: usize,
-    coef: [Cx<Fx>; TERMS],
+    coef: Coefs,
     inv_t: Fx,
+}
+
+/// The coefficients in the type the series ran in. Each pixel evaluates them once, and in
+/// `Fx` that cost a sixth of a `1e14` render (1280×720); `f64` coefficients evaluate in `f64`,
+/// with the same roundings (`Fx` rounds as `f64` does) unless a partial sum is subnormal.
+#[derive(Clone, Debug)]
+enum Coefs {
+    F64([Cx<f64>; TERMS]),
+    Fx([Cx<Fx>; TERMS]),
+}
+
+/// `Σ coef[i]·s^i` by Horner's rule.
+fn horner<R: Coef>(coef: &[Cx<R>; TERMS], s: &Cx<R>) -> Cx<R> {
+    let mut acc = coef[TERMS - 1];
+    for c in coef[..TERMS - 1].iter().rev() {
+        let prev = acc;
+        acc.assign_mul(&prev, s);
+        acc.add_assign(c);
+    }
+    acc
 }
 
 impl CommonStart {
@@ -55,13 +75,15 @@ impl CommonStart {
         let mut s = *offset;
         s.re.mul_assign(&self.inv_t);
         s.im.mul_assign(&self.inv_t);
-        let mut acc = self.coef[TERMS - 1];
-        for c in self.coef[..TERMS - 1].iter().rev() {
-            let prev = acc;
-            acc.assign_mul(&prev, &s);
-            acc.add_assign(c);
+        match &self.coef {
+            // (`|s| ≤ 1`, so `s` converts exactly unless it is below `1e-308`, where its
+            // terms are far below the remainder allowed.)
+            Coefs::F64(c) => {
+                let d = horner(c, &Cx::new(s.re.to_f64(), s.im.to_f64()));
+                Cx::new(d.re.fx(), d.im.fx())
+            }
+            Coefs::Fx(c) => horner(c, &s),
         }
-        acc
     }
 }
 
@@ -140,9 +162,11 @@ pub fn common_start<S: Scheme>(
         return None;
     }
     let (k, m, coef) = if b.t.to_f64() >= F64_MIN_T {
-        series_run::<S, f64>(params, orbit, b)?
+        let (k, m, c) = series_run::<S, f64>(params, orbit, b)?;
+        (k, m, Coefs::F64(c))
     } else {
-        series_run::<S, Fx>(params, orbit, b)?
+        let (k, m, c) = series_run::<S, Fx>(params, orbit, b)?;
+        (k, m, Coefs::Fx(c))
     };
     Some(CommonStart {
         k,
@@ -156,13 +180,11 @@ pub fn common_start<S: Scheme>(
     })
 }
 
-type Found = (u32, usize, [Cx<Fx>; TERMS]);
-
 fn series_run<S: Scheme, R: Coef>(
     params: &SchemeParams,
     orbit: &[RefStep<Fx>],
     b: &StartBounds,
-) -> Option<Found> {
+) -> Option<(u32, usize, [Cx<R>; TERMS])> {
     type Ser<R> = Series<R, TERMS>;
     let z = R::zero(&());
     let var = Cx::new(Ser::variable(R::of_fx(b.t)), Ser::constant(z));
@@ -240,11 +262,7 @@ fn series_run<S: Scheme, R: Coef>(
         k += 1;
     }
     let (k, m, d) = best?;
-    Some((
-        k,
-        m,
-        std::array::from_fn(|i| Cx::new(d.re.c[i].fx(), d.im.c[i].fx())),
-    ))
+    Some((k, m, std::array::from_fn(|i| Cx::new(d.re.c[i], d.im.c[i]))))
 }
 
 #[cfg(test)]
@@ -461,6 +479,30 @@ mod tests {
                 (a.0 - b.0).abs() <= 1e-12 * scale && (a.1 - b.1).abs() <= 1e-12 * scale,
                 "{a:?} vs {b:?}"
             );
+        }
+    }
+
+    #[test]
+    fn f64_coefficients_evaluate_as_in_fx() {
+        // The pixels' starts in f64 must be the bits Horner's rule gives in Fx.
+        let p = params(SchemeKind::Ishikawa);
+        let t = 1e-7;
+        let orbit = reference(&p, (-0.2, 0.3), 400);
+        let cs = common_start::<Ishikawa>(&p, &orbit, &bounds(t, 300)).expect("a start");
+        let Coefs::F64(c) = &cs.coef else {
+            panic!("T = 1e-7 runs in f64")
+        };
+        let in_fx = CommonStart {
+            coef: Coefs::Fx(c.map(|z| Cx::new(Fx::from(z.re), Fx::from(z.im)))),
+            ..cs.clone()
+        };
+        let mut points = disc();
+        points.extend((1..40).map(|i| (1.0 / f64::from(i), -0.37 / f64::from(i * i))));
+        for (a, b) in points {
+            let off = Cx::new(Fx::from(a * t), Fx::from(b * t));
+            let (x, y) = (cs.delta(&off), in_fx.delta(&off));
+            assert_eq!(x.re.parts(), y.re.parts(), "s = ({a}, {b})");
+            assert_eq!(x.im.parts(), y.im.parts(), "s = ({a}, {b})");
         }
     }
 
