@@ -1019,6 +1019,8 @@ struct Pixel {
     delta: Cx<Fx>,
     dc: Cx<Fx>,
     dc_f64: Cx<f64>,
+    /// The pixel's own `c` in `f64` (Mandelbrot images): its escape radius and colour.
+    c_f64: Cx<f64>,
     bail_sq: f64,
     /// `|Δc|²` if it is too small for `f64` (then it must stay negligible against `δ`).
     dc_tiny: Option<f64>,
@@ -1338,7 +1340,8 @@ fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixe
     } else {
         (off, Cx::new(Fx::ZERO, Fx::ZERO))
     };
-    set_pixel_c(p, m64, row, col);
+    let c_f64 = pixel_c(p, &off);
+    m64.set_c(&c_f64);
     let (k, m, delta) = match &p.common {
         Some(cs) => (
             cs.k,
@@ -1367,6 +1370,7 @@ fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixe
             Cx::new(dc.re.to_f64(), dc.im.to_f64())
         },
         dc_tiny,
+        c_f64,
         bail_sq: *m64.bailout_sq(),
         corrected: false,
         settled: false,
@@ -1376,11 +1380,14 @@ fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixe
     }
 }
 
-/// The pixel's own `c` in `f64` on `m64`: its escape radius and the colour's extra steps.
-fn set_pixel_c(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) {
+/// The `c` in `f64` of the pixel at `off` from the centre (the fixed `c` of Julia images):
+/// its escape radius and the colour's extra steps.
+fn pixel_c(p: &Prepared, off: &Cx<Fx>) -> Cx<f64> {
+    let (cf, off) = (p.c_f64, off.to_f64());
     if p.mandelbrot {
-        let (cf, off) = (p.c_f64, p.offset(row, col).to_f64());
-        m64.set_c(&Cx::new(cf.0 + off.0, cf.1 + off.1));
+        Cx::new(cf.0 + off.0, cf.1 + off.1)
+    } else {
+        Cx::new(cf.0, cf.1)
     }
 }
 
@@ -1400,7 +1407,7 @@ fn finish<S: Scheme>(
     t.bla_jumps += px.bla_jumps;
     t.corrected += u64::from(px.corrected);
     t.settled += u64::from(px.settled);
-    set_pixel_c(p, m64, row, col);
+    m64.set_c(&px.c_f64);
     match e {
         Exit::Escaped(k, x) => (k, smooth_value::<S>(m64, k, x, ln_d), px.steps),
         Exit::MaxIter => (p.spec.max_iter, f32::NAN, px.steps),
@@ -2150,7 +2157,7 @@ fn mpfr_row<S: Scheme>(p: &Prepared, row: u32, counts: &mut [u32], smooth: &mut 
     for (col, (count, sm)) in counts.iter_mut().zip(smooth.iter_mut()).enumerate() {
         let (k, x, s) = mpfr_pixel::<S>(p, row, col as u32);
         steps += s;
-        set_pixel_c(p, &mut m64, row, col as u32);
+        m64.set_c(&pixel_c(p, &p.offset(row, col as u32)));
         *count = k;
         *sm = x.map_or(f32::NAN, |x| smooth_value::<S>(&mut m64, k, x, ln_d));
     }
