@@ -3,6 +3,7 @@
 
 use crate::engine::Counts;
 use image::RgbImage;
+use rayon::prelude::*;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Palette {
@@ -141,9 +142,10 @@ impl Default for Colouring {
 
 /// The image of `counts` under `col`.
 pub fn colourize(counts: &Counts, col: &Colouring) -> RgbImage {
+    // (Per pixel in parallel: serially this was a tenth of a 1280×720 `1e14` render.)
     let nu: Vec<Option<f64>> = counts
         .counts
-        .iter()
+        .par_iter()
         .zip(&counts.smooth)
         .map(|(&k, &s)| {
             (k < counts.max_iter).then(|| {
@@ -155,7 +157,7 @@ pub fn colourize(counts: &Counts, col: &Colouring) -> RgbImage {
             })
         })
         .collect();
-    let map: Box<dyn Fn(f64) -> f64> = match col.scale {
+    let map: Box<dyn Fn(f64) -> f64 + Sync> = match col.scale {
         Scale::Linear => {
             let p = col.period.max(1e-9);
             Box::new(move |v| v / p)
@@ -190,12 +192,12 @@ pub fn colourize(counts: &Counts, col: &Colouring) -> RgbImage {
         }
     };
     let mut img = RgbImage::new(counts.width, counts.height);
-    for (px, v) in img.pixels_mut().zip(&nu) {
-        px.0 = match v {
+    img.par_chunks_mut(3).zip(&nu).for_each(|(px, v)| {
+        px.copy_from_slice(&match v {
             Some(v) => col.palette.at(map(*v)),
             None => col.interior,
-        };
-    }
+        });
+    });
     img
 }
 
