@@ -1019,7 +1019,7 @@ struct Pixel {
     delta: Cx<Fx>,
     dc: Cx<Fx>,
     dc_f64: Cx<f64>,
-    /// The pixel's own `c` in `f64` (Mandelbrot images): its escape radius and colour.
+    /// The pixel's own `c` in `f64` (the fixed `c` of Julia images): its escape radius and colour.
     c_f64: Cx<f64>,
     bail_sq: f64,
     /// `|Δc|²` if it is too small for `f64` (then it must stay negligible against `δ`).
