@@ -212,7 +212,7 @@ pub mod x86 {
 
     macro_rules! vector_real {
         ($name:ident, $v:ty, $n:literal, $feat:literal, $set1:ident, $add:ident, $sub:ident,
-         $mul:ident, $div:ident, $sqrt:ident, $max:ident, $load:ident, $store:ident,
+         $mul:ident, $div:ident, $sqrt:ident, $max:ident,
          |$a:ident, $b:ident| gt $gt:expr, lt $lt:expr, nle $nle:expr,
          { $($simd_extra:item)* }) => {
             /// See the module documentation.
@@ -222,15 +222,19 @@ pub mod x86 {
             // SAFETY (for every `unsafe` block on this type): values exist only inside kernels
             // compiled with this instruction set and entered after `is_x86_feature_detected!`.
             impl $name {
+                // Plain reinterpretations rather than the store and load intrinsics: those
+                // are functions with the instruction set's target feature, and LLVM called
+                // them out of line wherever `lane(i)` was inlined through a function without
+                // it (the lanes' jump lookup on `4e533` spent 2 % of its time in such calls).
                 #[inline(always)]
                 fn arr(&self) -> [f64; $n] {
-                    let mut a = [0.0; $n];
-                    unsafe { $store(a.as_mut_ptr(), self.0) };
-                    a
+                    // SAFETY: the vector is `$n` `f64`s, with no invalid bit patterns.
+                    unsafe { std::mem::transmute::<$v, [f64; $n]>(self.0) }
                 }
                 #[inline(always)]
                 fn from_arr(a: [f64; $n]) -> Self {
-                    $name(unsafe { $load(a.as_ptr()) })
+                    // SAFETY: as for `arr`.
+                    $name(unsafe { std::mem::transmute::<[f64; $n], $v>(a) })
                 }
             }
 
@@ -372,15 +376,13 @@ pub mod x86 {
     }
 
     vector_real!(F64x8, __m512d, 8, "avx512f", _mm512_set1_pd, _mm512_add_pd, _mm512_sub_pd,
-        _mm512_mul_pd, _mm512_div_pd, _mm512_sqrt_pd, _mm512_max_pd, _mm512_loadu_pd,
-        _mm512_storeu_pd,
+        _mm512_mul_pd, _mm512_div_pd, _mm512_sqrt_pd, _mm512_max_pd,
         |a, b| gt u64::from(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(a, b)),
         lt u64::from(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b)),
         nle u64::from(_mm512_cmp_pd_mask::<_CMP_NLE_UQ>(a, b)), {});
 
     vector_real!(F64x4, __m256d, 4, "avx2", _mm256_set1_pd, _mm256_add_pd, _mm256_sub_pd,
-    _mm256_mul_pd, _mm256_div_pd, _mm256_sqrt_pd, _mm256_max_pd, _mm256_loadu_pd,
-    _mm256_storeu_pd,
+    _mm256_mul_pd, _mm256_div_pd, _mm256_sqrt_pd, _mm256_max_pd,
     |a, b| gt _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(a, b)) as u64,
     lt _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(a, b)) as u64,
     nle _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NLE_UQ>(a, b)) as u64, {
