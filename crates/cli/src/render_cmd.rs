@@ -111,7 +111,7 @@ pub struct RunArgs {
     /// the radius needs. Lower than that is refused.
     #[arg(long, value_parser = parse_precision, allow_hyphen_values = true)]
     pub precision: Option<u32>,
-    /// BLA tolerance: the relative size of the terms a bilinear approximation neglects per T
+    /// BLA tolerance: the relative size of the terms the (second-order) approximation neglects per T
     /// (default 2^-40; larger skips more and risks more pixels differing from perturbation).
     #[arg(long, value_parser = parse_epsilon, allow_hyphen_values = true)]
     pub bla_epsilon: Option<f64>,

@@ -9,8 +9,8 @@
 //! - [`xfloat::Fx`]: an `f64` mantissa with a wide exponent, for zooms past `1e-308`.
 //! - [`series`]: truncated power series with a proven remainder, as a `Real` (series
 //!   approximation of a view's common start).
-//! - [`perturb`]: the same scheme programs run on deltas (perturbation) and on linear
-//!   coefficients (bilinear approximation tables).
+//! - [`perturb`]: the same scheme programs run on deltas (perturbation) and on second-order
+//!   coefficients (the BLA tables).
 //! - [`orbit`]: orbits with escape and convergence detection.
 //! - [`decimal`]: exact decimal and complex literals, the paper's notation.
 //! - [`paper`]: the seed paper's orbit tables as printed.

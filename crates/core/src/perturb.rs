@@ -8,16 +8,18 @@
 //!   `Σ_{j≥1} C(n,j) X^{n−j} δ^j` in a form without cancellation (`2X + δ` times `δ` for n = 2);
 //! - `w·a + (1−w)·b` and `S` are affine, so their deltas are `w·δa + (1−w)·δb` and `s·δ`.
 //!
-//! The [`LinearMachine`] runs the same program on linear coefficients (`δ_reg ≈ a·δx + b·Δc`)
-//! to get one step's bilinear approximation `δx' ≈ A·δx + B·Δc` and the radius in `|δx|`
-//! within which it holds; [`Bla::then`] merges two. The derivation of the radius is in
-//! `docs/math.md` §8.
+//! The [`QuadMachine`] runs the same program on second-order coefficients (`δ_reg ≈ a·δx +
+//! b·Δc + aa·δx² + ab·δx·Δc + bb·Δc²`) to get one step's approximation and the bounds
+//! ([`Validity`]) that give the radius in `|δx|` within which it holds; [`Bla::then`] merges
+//! two. The [`LinearMachine`] (first order only) serves the nucleus search. The derivation
+//! of the radius is in `docs/math.md` §8.4.
 
 use crate::complex::{Cx, Scratch};
 use crate::params::{SchemeKind, SchemeParams};
 use crate::real::Real;
 use crate::scheme::{Ops, Reg, Scheme, W, WithScheme, dispatch};
 use crate::xfloat::Fx;
+use rayon::prelude::*;
 
 /// The reference values one step needs: `X_k` and the stages `Y_k`, `Z_k` of step `k`.
 #[derive(Clone, Debug, PartialEq)]
@@ -252,91 +254,254 @@ fn mix_regs<R: Real>(regs: &mut [Cx<R>; 5], wt: &Weights<R>, dst: Reg, w: W, a: 
     crate::scheme::mix_registers(regs, &wt.w[w as usize], &wt.wc[w as usize], dst, a, b);
 }
 
-/// A bilinear approximation of `len` steps from reference index `k`: for `|δx| < r`,
-/// `δx_{k+len} = A·δx_k + B·Δc` to relative accuracy about `ε`.
+/// The coefficients of a second-order approximation of the delta after some steps, in the
+/// delta `δ` and the pixel's `Δc` before them:
+/// `δ' ≈ A·δ + B·Δc + AA·δ² + AB·δ·Δc + BB·Δc²` (Julia views: `Δc = 0`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coefs<R> {
+    pub a: Cx<R>,
+    pub b: Cx<R>,
+    pub aa: Cx<R>,
+    pub ab: Cx<R>,
+    pub bb: Cx<R>,
+}
+
+impl Coefs<Fx> {
+    /// `self` followed by `next`, to second order: `next` applied to `self`'s output
+    /// `L + Q` (linear and quadratic parts) keeps `A₂(L + Q) + AA₂L² + AB₂·L·Δc + BB₂Δc²`
+    /// and drops the third- and fourth-order rest.
+    fn then(&self, next: &Coefs<Fx>) -> Coefs<Fx> {
+        let mut s = Scratch::new(&());
+        let mul = |x: &Cx<Fx>, y: &Cx<Fx>, s: &mut Scratch<Fx>| {
+            let mut z = *x;
+            z.mul_assign(y, s);
+            z
+        };
+        let (a1, b1) = (&self.a, &self.b);
+        let a = mul(&next.a, a1, &mut s);
+        let mut b = mul(&next.a, b1, &mut s);
+        b.add_assign(&next.b);
+        let mut aa = mul(&next.a, &self.aa, &mut s);
+        aa.add_assign(&mul(&next.aa, &mul(a1, a1, &mut s), &mut s));
+        let mut ab = mul(&next.a, &self.ab, &mut s);
+        let mut two_a1b1 = mul(a1, b1, &mut s);
+        two_a1b1.scale_assign(&Fx::from(2.0));
+        ab.add_assign(&mul(&next.aa, &two_a1b1, &mut s));
+        ab.add_assign(&mul(&next.ab, a1, &mut s));
+        let mut bb = mul(&next.a, &self.bb, &mut s);
+        bb.add_assign(&mul(&next.aa, &mul(b1, b1, &mut s), &mut s));
+        bb.add_assign(&mul(&next.ab, b1, &mut s));
+        bb.add_assign(&next.bb);
+        Coefs { a, b, aa, ab, bb }
+    }
+
+    fn to_f64(self) -> Option<Coefs<f64>> {
+        let f = |z: Cx<Fx>| {
+            let (re, im) = z.to_f64();
+            (re.is_finite() && im.is_finite()).then_some(Cx::new(re, im))
+        };
+        Some(Coefs {
+            a: f(self.a)?,
+            b: f(self.b)?,
+            aa: f(self.aa)?,
+            ab: f(self.ab)?,
+            bb: f(self.bb)?,
+        })
+    }
+}
+
+/// Where an approximation holds, as bounds over the `T` operations it covers (`docs/math.md`
+/// §8.4): at each `T` the input's coefficients (in the approximation's own input `δ`) divided
+/// by that `T`'s budget. `acc` bounds the quadratic part of every `T` input (`[a, aa, ab,
+/// bb]` over `ε|X|/(n−1)`: the terms the second order drops stay `ε`-relative), `size` the
+/// whole input (`[a, b, aa, ab, bb]` over `κ|X|`: `|δ_l| ≤ κ|X_l|` at every covered index,
+/// which the escape guard and the cubic terms of `n ≥ 3` need). Maxima over the `T`s, so
+/// that two approximations merge without going back to their steps; the `a` bounds are for
+/// an input that itself has a quadratic part (the second half of a merge).
+#[derive(Clone, Copy, Debug)]
+pub struct Validity {
+    acc: [Fx; 4],
+    size: [Fx; 5],
+}
+
+impl Validity {
+    const NONE: Validity = Validity {
+        acc: [Fx::ZERO; 4],
+        size: [Fx::ZERO; 5],
+    };
+
+    /// The validity of `first` followed by `second`, whose `T` inputs, in `first`'s input,
+    /// have the coefficients of [`Coefs::then`]: bounded term by term.
+    fn then(&self, first: &Coefs<Fx>, second: &Validity) -> Validity {
+        let m = |a: Fx, b: Fx| {
+            let mut p = a;
+            p.mul_assign(&b);
+            p
+        };
+        let (a1, b1) = (abs(&first.a), abs(&first.b));
+        let (aa1, ab1, bb1) = (abs(&first.aa), abs(&first.ab), abs(&first.bb));
+        // (g_a, g_aa, g_ab, g_bb) of the second half → its T inputs' quadratic parts.
+        let quad = |ga: Fx, gaa: Fx, gab: Fx, gbb: Fx| -> [Fx; 3] {
+            let mut aa = m(ga, aa1);
+            aa.add_assign(&m(gaa, m(a1, a1)));
+            let mut ab = m(ga, ab1);
+            ab.add_assign(&m(m(gaa, a1), m(b1, Fx::from(2.0))));
+            ab.add_assign(&m(gab, a1));
+            let mut bb = m(ga, bb1);
+            bb.add_assign(&m(gaa, m(b1, b1)));
+            bb.add_assign(&m(gab, b1));
+            bb.add_assign(&gbb);
+            [aa, ab, bb]
+        };
+        let max = |x: Fx, y: Fx| if y > x { y } else { x };
+        let g = &second.acc;
+        let [gaa, gab, gbb] = quad(g[0], g[1], g[2], g[3]);
+        let h = &second.size;
+        let [haa, hab, hbb] = quad(h[0], h[2], h[3], h[4]);
+        let mut hb = m(h[0], b1);
+        hb.add_assign(&h[1]);
+        let (f, e) = (&self.acc, &self.size);
+        Validity {
+            acc: [
+                max(f[0], m(g[0], a1)),
+                max(f[1], gaa),
+                max(f[2], gab),
+                max(f[3], gbb),
+            ],
+            size: [
+                max(e[0], m(h[0], a1)),
+                max(e[1], hb),
+                max(e[2], haa),
+                max(e[3], hab),
+                max(e[4], hbb),
+            ],
+        }
+    }
+
+    /// The largest `|δ|` for which both bounds hold with `|Δc| ≤ dc_max` (0 if none).
+    fn radius(&self, dc_max: Fx) -> Fx {
+        let m = |a: Fx, b: Fx| {
+            let mut p = a;
+            p.mul_assign(&b);
+            p
+        };
+        let c2 = m(dc_max, dc_max);
+        let (g, h) = (&self.acc, &self.size);
+        let acc = solve(g[1], m(g[2], dc_max), m(g[3], c2));
+        let mut lin = h[0];
+        lin.add_assign(&m(h[3], dc_max));
+        let mut con = m(h[1], dc_max);
+        con.add_assign(&m(h[4], c2));
+        let size = solve(h[2], lin, con);
+        if acc < size { acc } else { size }
+    }
+}
+
+/// The largest `t ≥ 0` with `α t² + β t + γ ≤ 1` (`α, β, γ ≥ 0`): `2(1−γ)/(β + √(β² +
+/// 4α(1−γ)))`, the root without cancellation; 0 if `γ ≥ 1`, `+∞` if `α = β = 0`.
+fn solve(alpha: Fx, beta: Fx, gamma: Fx) -> Fx {
+    let one = Fx::from(1.0);
+    let mut room = one;
+    room.sub_assign(&gamma);
+    if room <= Fx::ZERO {
+        return Fx::ZERO;
+    }
+    let mut disc = beta;
+    disc.mul_assign(&beta);
+    let mut t = alpha;
+    t.mul_assign(&room);
+    t.mul_assign(&Fx::from(4.0));
+    disc.add_assign(&t);
+    disc.sqrt_assign();
+    disc.add_assign(&beta);
+    if disc.is_zero() {
+        return Fx::from(f64::INFINITY);
+    }
+    room.mul_assign(&Fx::from(2.0));
+    room.div_assign(&disc);
+    room
+}
+
+/// `|δ_l| ≤ κ|X_l|` inside every approximation (for `n ≥ 3` also `√(6ε/((n−1)(n−2)))`, where
+/// the cubic term of `T` reaches `ε`): the bound the escape guard relies on.
+pub const BLA_KAPPA: f64 = 1.0 / 1024.0;
+
+/// A second-order approximation of `len` steps from reference index `k`: for `|δx| < r`,
+/// `δx_{k+len} = A·δx_k + B·Δc + AA·δx_k² + AB·δx_k·Δc + BB·Δc²` to relative accuracy about
+/// `ε` (`docs/math.md` §8.4). (The name stays: it is the bilinear approximation's table.)
 #[derive(Clone, Copy, Debug)]
 pub struct Bla {
-    pub a: Cx<Fx>,
-    pub b: Cx<Fx>,
+    pub k: Coefs<Fx>,
     pub r: Fx,
     pub len: u32,
     /// `r²` in `f64` (0 when it underflows: such entries are only usable by `Fx` deltas).
     pub r2_f64: f64,
-    /// `A` and `B` in `f64` when both are finite there, for deltas that live in `f64`.
-    pub ab_f64: Option<(Cx<f64>, Cx<f64>)>,
+    /// The coefficients in `f64` when all are finite there, for deltas that live in `f64`.
+    pub k_f64: Option<Coefs<f64>>,
     /// The largest `|X_l|²` of the reference over the indices the entry covers. A jump skips
     /// the escape tests of those indices, so it is only taken where no pixel within the radius
-    /// can have escaped: inside the radius `|δ_l| ≤ 2ε|X_l|` at every covered index (every
-    /// scheme step starts with `T(x)`, whose input the radius holds within `2ε/(n−1)·|X|`), so
-    /// `x2_max·(1 + 3ε)² < R²` rules an escape out (see [`BlaTable::jump_guard`]).
+    /// can have escaped: inside the radius `|δ_l| ≤ κ|X_l|` at every covered index (every
+    /// scheme step starts with `T(x)`, whose input the radius holds within `κ|X|`), so
+    /// `x2_max·(1 + κ + 3ε)² < R²` rules an escape out (see [`BlaTable::jump_guard`]).
     pub x2_max: f64,
+    valid: Validity,
 }
 
 impl Bla {
-    /// `self` followed by `next`: `A = A₂A₁`, `B = A₂B₁ + B₂`, and the radius within which both
-    /// hold, `min(r₁, (r₂ − |B₁|·|Δc|)/|A₁|)` (the second step's input is `A₁δ + B₁Δc`).
+    /// `self` followed by `next`: the coefficients of [`Coefs::then`], and the radius of
+    /// the merged bounds (at most `self`'s: the bounds only grow).
     pub fn then(&self, next: &Bla, dc_max: Fx) -> Bla {
-        let mut s = Scratch::new(&());
-        let mut a = next.a;
-        a.mul_assign(&self.a, &mut s);
-        let mut b = next.a;
-        b.mul_assign(&self.b, &mut s);
-        b.add_assign(&next.b);
-        let mut r2 = next.r;
-        r2.sub_mul(&abs(&self.b), &dc_max);
-        let a1 = abs(&self.a);
-        let r2 = if r2 <= Fx::ZERO {
-            Fx::ZERO
-        } else if a1.is_zero() {
-            r2
-        } else {
-            let mut q = r2;
-            q.div_assign(&a1);
-            q
-        };
+        let valid = self.valid.then(&self.k, &next.valid);
+        let r = valid.radius(dc_max);
         Bla::new(
-            a,
-            b,
-            if r2 < self.r { r2 } else { self.r },
+            self.k.then(&next.k),
+            if r < self.r { r } else { self.r },
             self.len + next.len,
             self.x2_max.max(next.x2_max),
+            valid,
         )
     }
 
     /// An entry with its `f64` copies filled in.
-    pub fn new(a: Cx<Fx>, b: Cx<Fx>, r: Fx, len: u32, x2_max: f64) -> Bla {
-        let (af, bf) = (a.to_f64(), b.to_f64());
-        let finite = [af.0, af.1, bf.0, bf.1].iter().all(|v| v.is_finite());
+    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64, valid: Validity) -> Bla {
         let rf = r.to_f64();
         Bla {
-            a,
-            b,
+            k,
             r,
             len,
             r2_f64: rf * rf,
-            ab_f64: finite.then(|| (Cx::new(af.0, af.1), Cx::new(bf.0, bf.1))),
+            k_f64: k.to_f64(),
             x2_max,
+            valid,
         }
     }
 
-    /// `δ ← A·δ + B·Δc`.
+    /// The jump.
     #[inline(always)]
     pub fn apply(&self, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
-        crate::xfloat::affine_step_fx(&self.a, &self.b, delta, dc);
+        crate::xfloat::quad_step_fx(&self.k, delta, dc);
     }
 }
 
-/// `δ ← A·δ + B·Δc` in any number type (the entries' `Fx` coefficients, or their `f64` copies
-/// for deltas that live in `f64`).
+/// `δ ← δ·(A + AA·δ + AB·Δc) + Δc·(B + BB·Δc)` in any number type (the entries' `Fx`
+/// coefficients, or their `f64` copies for deltas that live in `f64`).
 #[inline(always)]
-pub fn affine_step<R: Real>(a: &Cx<R>, b: &Cx<R>, delta: &mut Cx<R>, dc: &Cx<R>) {
+pub fn quad_step<R: Real>(k: &Coefs<R>, delta: &mut Cx<R>, dc: &Cx<R>) {
     let ctx = delta.re.ctx();
+    let mut s = Cx::zero(&ctx);
+    s.assign_mul(&k.aa, delta);
     let mut t = Cx::zero(&ctx);
-    t.assign_mul(b, dc);
-    let mut d = Cx::zero(&ctx);
-    d.assign_mul(a, delta);
-    d.add_assign(&t);
-    *delta = d;
+    t.assign_mul(&k.ab, dc);
+    s.add_assign(&t);
+    s.add_assign(&k.a);
+    let mut u = Cx::zero(&ctx);
+    u.assign_mul(&s, delta);
+    let mut v = Cx::zero(&ctx);
+    v.assign_mul(&k.bb, dc);
+    v.add_assign(&k.b);
+    t.assign_mul(&v, dc);
+    u.add_assign(&t);
+    *delta = u;
 }
 
 fn abs(z: &Cx<Fx>) -> Fx {
@@ -426,6 +591,144 @@ impl Ops for LinearMachine<'_> {
     }
 }
 
+/// Second-order coefficients of every register (in the step's input `δx` and `Δc`, one array
+/// per coefficient of [`Coefs`]) through one step, and the [`Validity`] bounds of its `T`s.
+struct QuadMachine<'a> {
+    c: [[Cx<Fx>; 5]; 5],
+    refs: &'a RefStep<Fx>,
+    n: u32,
+    weights: Weights<Fx>,
+    /// `ε/(n−1)` and `κ`: a `T` input's quadratic part may reach the first times `|X_src|`,
+    /// the whole input the second (see math.md §8.4).
+    acc: Fx,
+    kappa: Fx,
+    mandelbrot: bool,
+    valid: Validity,
+}
+
+/// Indices of [`QuadMachine::c`].
+const CA: usize = 0;
+const CB: usize = 1;
+const CAA: usize = 2;
+const CAB: usize = 3;
+const CBB: usize = 4;
+
+impl QuadMachine<'_> {
+    fn coefs(&self, r: Reg) -> Coefs<Fx> {
+        let g = |i: usize| self.c[i][r as usize];
+        Coefs {
+            a: g(CA),
+            b: g(CB),
+            aa: g(CAA),
+            ab: g(CAB),
+            bb: g(CBB),
+        }
+    }
+}
+
+impl Ops for QuadMachine<'_> {
+    fn has_jungck_s(&self) -> bool {
+        self.weights.s.is_some()
+    }
+    fn swap(&mut self, a: Reg, b: Reg) {
+        for c in &mut self.c {
+            c.swap(a as usize, b as usize);
+        }
+    }
+    fn t(&mut self, dst: Reg, src: Reg) {
+        let x = ref_of(self.refs, src);
+        let mut s = Scratch::new(&());
+        let k = self.coefs(src);
+        // The bounds: each coefficient over this T's budget (a huge number where the budget
+        // is 0, at X = 0, unless the coefficient is 0 too).
+        let ax = abs(x);
+        let ratio = |v: &Cx<Fx>, budget: &Fx| {
+            let v = abs(v);
+            if v.is_zero() {
+                Fx::ZERO
+            } else if budget.is_zero() {
+                Fx::new(1.0, 1 << 24)
+            } else {
+                let mut q = v;
+                q.div_assign(budget);
+                q
+            }
+        };
+        let max = |x: &mut Fx, y: Fx| {
+            if y > *x {
+                *x = y;
+            }
+        };
+        let (mut ka, mut kk) = (ax, ax);
+        ka.mul_assign(&self.acc);
+        kk.mul_assign(&self.kappa);
+        for (i, v) in [&k.a, &k.aa, &k.ab, &k.bb].into_iter().enumerate() {
+            max(&mut self.valid.acc[i], ratio(v, &ka));
+        }
+        for (i, v) in [&k.a, &k.b, &k.aa, &k.ab, &k.bb].into_iter().enumerate() {
+            max(&mut self.valid.size[i], ratio(v, &kk));
+        }
+        // T(X+d) − T(X) = t1·d + t2·d² + …: t1 = n X^{n−1}, t2 = C(n,2) X^{n−2}.
+        let n = self.n;
+        let mut t1 = Cx::zero(&());
+        let mut t2 = Cx::from_f64(1.0, 0.0, &());
+        if n == 2 {
+            t1.set(x);
+        } else {
+            t1.assign_powi(x, n - 1, &mut s);
+            if n > 3 {
+                t2.assign_powi(x, n - 2, &mut s);
+            } else {
+                t2.set(x);
+            }
+        }
+        t1.scale_assign(&Fx::from(f64::from(n)));
+        t2.scale_assign(&Fx::from(f64::from(n * (n - 1) / 2)));
+        let mul = |x: &Cx<Fx>, y: &Cx<Fx>, s: &mut Scratch<Fx>| {
+            let mut z = *x;
+            z.mul_assign(y, s);
+            z
+        };
+        let mut nb = mul(&t1, &k.b, &mut s);
+        if self.mandelbrot {
+            nb.re.add_assign(&Fx::from(1.0));
+        }
+        let mut naa = mul(&t1, &k.aa, &mut s);
+        naa.add_assign(&mul(&t2, &mul(&k.a, &k.a, &mut s), &mut s));
+        let mut nab = mul(&t1, &k.ab, &mut s);
+        let mut two_ab = mul(&k.a, &k.b, &mut s);
+        two_ab.scale_assign(&Fx::from(2.0));
+        nab.add_assign(&mul(&t2, &two_ab, &mut s));
+        let mut nbb = mul(&t1, &k.bb, &mut s);
+        nbb.add_assign(&mul(&t2, &mul(&k.b, &k.b, &mut s), &mut s));
+        let d = dst as usize;
+        self.c[CA][d] = mul(&t1, &k.a, &mut s);
+        self.c[CB][d] = nb;
+        self.c[CAA][d] = naa;
+        self.c[CAB][d] = nab;
+        self.c[CBB][d] = nbb;
+    }
+    fn mix(&mut self, dst: Reg, w: W, a: Reg, b: Reg) {
+        for c in &mut self.c {
+            mix_regs(c, &self.weights, dst, w, a, b);
+        }
+    }
+    fn s_apply(&mut self, dst: Reg, src: Reg) {
+        let (s, _) = self.weights.s.as_ref().expect("Jungck map");
+        for c in &mut self.c {
+            let v = c[src as usize];
+            c[dst as usize].assign_mul(s, &v);
+        }
+    }
+    fn s_solve(&mut self, r: Reg) {
+        let (_, inv) = self.weights.s.as_ref().expect("Jungck map");
+        let mut s = Scratch::new(&());
+        for c in &mut self.c {
+            c[r as usize].mul_assign(inv, &mut s);
+        }
+    }
+}
+
 /// What a BLA table is built for.
 #[derive(Clone, Copy, Debug)]
 pub struct BlaSettings {
@@ -471,29 +774,29 @@ pub struct BlaTable {
     compact: Vec<Vec<F64Jump>>,
 }
 
-/// An affine jump `δ ← Aδ + BΔc` over `len` steps with `f64` coefficients: a chain (chains
-/// serve `f64` deltas only), or the compact copy of a tree entry that `f64` deltas read
-/// instead of the entry. 40 bytes where a [`Bla`] takes 176: a jump on the `1e50` view is
-/// bound by the latency of these reads, and one line holds the whole record (`len` 0: the
-/// coefficients do not fit `f64`).
+/// A jump over `len` steps with `f64` coefficients: a chain (chains serve `f64` deltas only),
+/// or the compact copy of a tree entry that `f64` deltas read instead of the entry. 88 bytes
+/// where a [`Bla`] takes about four times that: a jump on the `1e50` view is bound by the
+/// latency of these reads (`len` 0: the coefficients do not fit `f64`).
 #[derive(Clone, Copy, Debug)]
 pub struct F64Jump {
-    pub a: Cx<f64>,
-    pub b: Cx<f64>,
+    pub k: Coefs<f64>,
     pub len: u32,
 }
 
 impl F64Jump {
     fn of(b: &Bla) -> F64Jump {
-        match b.ab_f64 {
-            Some((a, bb)) => F64Jump {
-                a,
-                b: bb,
-                len: b.len,
-            },
+        let z = Cx::new(0.0, 0.0);
+        match b.k_f64 {
+            Some(k) => F64Jump { k, len: b.len },
             None => F64Jump {
-                a: Cx::new(0.0, 0.0),
-                b: Cx::new(0.0, 0.0),
+                k: Coefs {
+                    a: z,
+                    b: z,
+                    aa: z,
+                    ab: z,
+                    bb: z,
+                },
                 len: 0,
             },
         }
@@ -562,30 +865,35 @@ impl BlaTable {
             fn run<S: Scheme>(self) -> Vec<Bla> {
                 let (p, refs, set) = (self.0, self.1, self.2);
                 let weights = Weights::<Fx>::new(p, &());
-                let rel = Fx::from(2.0 * set.epsilon / f64::from(p.n - 1));
-                refs.iter()
+                let acc = set.epsilon / f64::from(p.n - 1);
+                let mut kappa = BLA_KAPPA;
+                if p.n >= 3 {
+                    let cubic = (6.0 * set.epsilon / f64::from((p.n - 1) * (p.n - 2))).sqrt();
+                    kappa = kappa.min(cubic);
+                }
+                refs.par_iter()
                     .map(|r| {
                         let z = Cx::zero(&());
-                        let mut m = LinearMachine {
-                            a: [z; 5],
-                            b: [z; 5],
+                        let mut m = QuadMachine {
+                            c: [[z; 5]; 5],
                             refs: r,
                             n: p.n,
                             weights: weights.clone(),
-                            rel,
-                            dc_max: set.dc_max,
+                            acc: Fx::from(acc),
+                            kappa: Fx::from(kappa),
                             mandelbrot: set.mandelbrot,
-                            r: None,
+                            valid: Validity::NONE,
                         };
-                        m.a[Reg::X as usize] = Cx::from_f64(1.0, 0.0, &());
+                        m.c[CA][Reg::X as usize] = Cx::from_f64(1.0, 0.0, &());
                         S::step(&mut m);
                         let (xr, xi) = r.x.to_f64();
+                        let valid = m.valid;
                         Bla::new(
-                            m.a[Reg::X as usize],
-                            m.b[Reg::X as usize],
-                            m.r.unwrap_or(Fx::ZERO),
+                            m.coefs(Reg::X),
+                            valid.radius(set.dc_max),
                             1,
                             xr * xr + xi * xi,
+                            valid,
                         )
                     })
                     .collect()
@@ -594,7 +902,7 @@ impl BlaTable {
         let steps = refs.len().saturating_sub(1);
         let mut levels = vec![dispatch(params.kind, Level0(params, &refs[..steps], set))];
         let merge = |prev: &[Bla]| -> Vec<Bla> {
-            prev.chunks_exact(2)
+            prev.par_chunks_exact(2)
                 .map(|p| p[0].then(&p[1], set.dc_max))
                 .collect()
         };
@@ -619,7 +927,7 @@ impl BlaTable {
         }
         let full = Self::chains(&levels[0], set.dc_max);
         let chain_keys = full
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(m, c)| {
                 let pass = match levels[0].get(m + c.len as usize) {
@@ -665,14 +973,26 @@ impl BlaTable {
 
     /// The chains of the single steps `single`, built from the end: the chain at `m` is step
     /// `m` alone before a dip, else step `m` followed by the chain at `m + 1`.
+    ///
+    /// The stretches between dips do not depend on each other, so they are built in parallel.
     fn chains(single: &[Bla], dc_max: Fx) -> Vec<Bla> {
-        let mut chains = single.to_vec();
-        for m in (0..single.len().saturating_sub(1)).rev() {
-            if !Self::is_dip(single, m + 1) {
-                chains[m] = single[m].then(&chains[m + 1], dc_max);
-            }
-        }
-        chains
+        let mut starts: Vec<usize> = (1..single.len())
+            .filter(|&q| Self::is_dip(single, q))
+            .collect();
+        starts.insert(0, 0);
+        starts.push(single.len());
+        let stretches: Vec<Vec<Bla>> = starts
+            .par_windows(2)
+            .map(|w| {
+                let part = &single[w[0]..w[1]];
+                let mut chains = part.to_vec();
+                for m in (0..part.len().saturating_sub(1)).rev() {
+                    chains[m] = part[m].then(&chains[m + 1], dc_max);
+                }
+                chains
+            })
+            .collect();
+        stretches.concat()
     }
 
     /// The chain that starts at reference index `m ≥ 1` if it is at least two steps and more
@@ -790,8 +1110,8 @@ impl BlaTable {
     /// a pixel whose squared escape radius is `bail_sq` (with a margin for the rounding of the
     /// stored `|X|²`).
     pub fn jump_guard(bail_sq: f64, epsilon: f64) -> f64 {
-        // (2ε from the radius, plus ε for the terms the linear delta neglects.)
-        bail_sq / ((1.0 + 3.0 * epsilon).powi(2) * (1.0 + 1e-9))
+        // (κ from the radius, plus 3ε for the terms the approximation neglects.)
+        bail_sq / ((1.0 + BLA_KAPPA + 3.0 * epsilon).powi(2) * (1.0 + 1e-9))
     }
 
     /// The level of the longest entry that starts at reference index `m`, ends by index `end`
@@ -1128,8 +1448,8 @@ mod tests {
             let refs = reference(&p, (c.re, c.im), (x.re, x.im), 2);
             let fx = to_fx(&refs);
             let t = small_table(&p, &fx);
-            let a = t.levels[0][0].a.to_f64();
-            let b = t.levels[0][0].b.to_f64();
+            let a = t.levels[0][0].k.a.to_f64();
+            let b = t.levels[0][0].k.b.to_f64();
             let da = crate::poly::multiplier(&p, &c, &x, 1).to_f64();
             let mut m =
                 Machine::<crate::dual::Dual<f64>>::new(&p, &crate::dual::seed(&c, true), &());
@@ -1140,6 +1460,81 @@ mod tests {
             assert!((b.0 - db.0).abs() + (b.1 - db.1).abs() < 1e-12, "{kind}");
             assert!(t.levels[0][0].r > Fx::ZERO);
         }
+    }
+
+    /// Every entry of the tree and every chain, applied to deltas at 0.9 of its radius (and
+    /// the largest `Δc`), lands within a few `ε` of the plain perturbation steps, relative to
+    /// the size of its terms; and the second-order terms matter: the same jumps without them
+    /// are far off.
+    #[test]
+    fn second_order_jumps_match_the_plain_steps_within_their_radius() {
+        let eps = 2f64.powi(-40);
+        let cases = [
+            (SchemeKind::Picard, 2, (-0.1226, 0.7449)),
+            (SchemeKind::Picard, 3, (-0.2, 0.6)),
+            (SchemeKind::Ishikawa, 2, (-0.2, 0.1)),
+            (SchemeKind::JungckIshikawa, 2, (-0.2, 0.1)),
+        ];
+        let mut second_order_mattered = 0;
+        for (kind, n, c) in cases {
+            let p = params(kind, n);
+            let refs = reference(&p, c, (0.0, 0.0), 40);
+            let dc_max = 1e-13;
+            let set = BlaSettings {
+                epsilon: eps,
+                dc_max: Fx::from(dc_max),
+                mandelbrot: true,
+            };
+            let t = BlaTable::build(&p, &to_fx(&refs), &set);
+            let mut entries: Vec<(usize, &Bla)> = Vec::new();
+            for (l, level) in t.levels.iter().enumerate().skip(1) {
+                entries.extend(level.iter().enumerate().map(|(i, b)| (1 + (i << l), b)));
+            }
+            let chains = BlaTable::chains(&t.levels[0], set.dc_max);
+            entries.extend(chains.iter().enumerate().skip(1).map(|(m, b)| (m, b)));
+            for (m, b) in entries {
+                let r = b.r.to_f64();
+                if r == 0.0 || b.len < 2 {
+                    continue;
+                }
+                for (dir, cdir) in [((0.6, 0.8), (1.0, 0.0)), ((-1.0, 0.0), (0.0, -1.0))] {
+                    let d0 = Cx::new(0.9 * r * dir.0, 0.9 * r * dir.1);
+                    let dc = Cx::new(dc_max * cdir.0, dc_max * cdir.1);
+                    let mut dm = DeltaMachine::new(&p, &dc, &());
+                    dm.set_delta(&d0);
+                    dispatch(kind, Steps(&mut dm, &refs[m..m + b.len as usize]));
+                    let want = *dm.delta();
+                    let k = b.k_f64.expect("finite");
+                    let mut got = d0;
+                    quad_step(&k, &mut got, &dc);
+                    let mut lin = Coefs {
+                        aa: Cx::new(0.0, 0.0),
+                        ..k
+                    };
+                    lin.ab = lin.aa;
+                    lin.bb = lin.aa;
+                    let mut first = d0;
+                    quad_step(&lin, &mut first, &dc);
+                    let norm = |z: Cx<f64>| z.re.hypot(z.im);
+                    let sub = |a: Cx<f64>, b: Cx<f64>| Cx::new(a.re - b.re, a.im - b.im);
+                    let terms = norm(k.a) * norm(d0)
+                        + norm(k.b) * dc_max
+                        + norm(k.aa) * norm(d0).powi(2)
+                        + norm(k.ab) * norm(d0) * dc_max
+                        + norm(k.bb) * dc_max * dc_max;
+                    let err = norm(sub(got, want));
+                    assert!(
+                        err <= 16.0 * eps * terms,
+                        "{kind} n={n} at {m}, {} steps: error {err:e} of {terms:e}",
+                        b.len
+                    );
+                    if norm(sub(first, want)) > 1e3 * eps * terms {
+                        second_order_mattered += 1;
+                    }
+                }
+            }
+        }
+        assert!(second_order_mattered > 20, "{second_order_mattered}");
     }
 
     #[test]
@@ -1188,8 +1583,8 @@ mod tests {
                     assert_eq!(level.map(|l| 1 << l), found.map(|b| b.len));
                     if let (Some(l), Some(b)) = (level, found) {
                         let c = t.compact(l, m);
-                        let (a, bb) = b.ab_f64.expect("this orbit's entries fit f64");
-                        assert_eq!((c.a, c.b, c.len), (a, bb, b.len));
+                        let k = b.k_f64.expect("this orbit's entries fit f64");
+                        assert_eq!((c.k, c.len), (k, b.len));
                     }
                 }
             }
@@ -1224,8 +1619,18 @@ mod tests {
             let got = &t.chains[m];
             let got_r2 = t.chain_keys[m].rung.r2_f64;
             assert_eq!(got.len as usize, end - m, "chain at {m}");
-            assert!(close((got.a.re, got.a.im), want.a.to_f64()), "A at {m}");
-            assert!(close((got.b.re, got.b.im), want.b.to_f64()), "B at {m}");
+            assert!(
+                close((got.k.a.re, got.k.a.im), want.k.a.to_f64()),
+                "A at {m}"
+            );
+            assert!(
+                close((got.k.b.re, got.k.b.im), want.k.b.to_f64()),
+                "B at {m}"
+            );
+            assert!(
+                close((got.k.aa.re, got.k.aa.im), want.k.aa.to_f64()),
+                "AA at {m}"
+            );
             assert!(close((got_r2, 0.0), (want.r2_f64, 0.0)), "r at {m}");
             // The lookup: long enough, inside `end`, within the chain and unable to pass the dip.
             let pass = single.get(end).map(|d| want.then(d, Fx::ZERO));

@@ -193,6 +193,26 @@ impl Shared {
         }
     }
 
+    /// The same value with the larger mantissa in `[1, 2)`, so that another product cannot
+    /// overflow.
+    #[inline(always)]
+    fn norm(self) -> Shared {
+        let big = self.re.abs().max(self.im.abs());
+        if big == 0.0 || !big.is_finite() {
+            return self;
+        }
+        let k = exponent(big);
+        if k == -1023 {
+            return self;
+        }
+        let s = pow2(-k);
+        Shared {
+            re: self.re * s,
+            im: self.im * s,
+            e: self.e + i64::from(k),
+        }
+    }
+
     #[inline(always)]
     fn fx(self) -> Cx<Fx> {
         let e = self.e.clamp(i64::from(ZERO_E), i64::from(i32::MAX)) as i32;
@@ -200,15 +220,23 @@ impl Shared {
     }
 }
 
-/// `δ ← A·δ + B·Δc` in `Fx`, with each complex value over one exponent: the mantissa
-/// arithmetic is that of `f64` complex numbers and the exponents are added once per product,
-/// about a third of the generic `Fx` operations (which rescale each part on its own). This is
-/// the BLA jump of deltas past `f64`'s range.
+/// The second-order BLA jump in `Fx` (`core::perturb::quad_step`), with each complex value
+/// over one exponent: the mantissa arithmetic is that of `f64` complex numbers and the
+/// exponents are added once per product, about a third of the generic `Fx` operations (which
+/// rescale each part on its own). This is the jump of deltas past `f64`'s range.
 #[inline]
-pub fn affine_step_fx(a: &Cx<Fx>, b: &Cx<Fx>, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
-    let t = Shared::mul(Shared::of(b), Shared::of(dc));
-    let d = Shared::mul(Shared::of(a), Shared::of(delta));
-    *delta = Shared::add(d, t).fx();
+pub fn quad_step_fx(k: &crate::perturb::Coefs<Fx>, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
+    let (d, c) = (Shared::of(delta), Shared::of(dc));
+    let of = Shared::of;
+    let mut s = Shared::add(
+        Shared::mul(of(&k.aa), d).norm(),
+        Shared::mul(of(&k.ab), c).norm(),
+    );
+    s = Shared::add(s, of(&k.a)).norm();
+    let u = Shared::mul(s, d).norm();
+    let v = Shared::add(Shared::mul(of(&k.bb), c).norm(), of(&k.b)).norm();
+    let w = Shared::mul(v, c).norm();
+    *delta = Shared::add(u, w).fx();
 }
 
 impl From<f64> for Fx {
@@ -470,8 +498,8 @@ mod tests {
     }
 
     #[test]
-    fn the_shared_exponent_affine_step_matches_the_generic_one() {
-        use crate::perturb::affine_step;
+    fn the_shared_exponent_jump_matches_the_generic_one() {
+        use crate::perturb::{Coefs, quad_step};
         let mut seed = 0x9e3779b97f4a7c15u64;
         let mut next = || {
             seed ^= seed << 13;
@@ -480,6 +508,18 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
         let big = |m: f64, e: i32| Fx::new(m, e);
+        let abs = |z: &Cx<Fx>| {
+            let mut n = Fx::ZERO;
+            z.abs_into(&mut n);
+            n
+        };
+        let prod = |xs: &[&Cx<Fx>]| {
+            let mut p = Fx::from(1.0);
+            for x in xs {
+                p.mul_assign(&abs(x));
+            }
+            p
+        };
         for case in 0..4000 {
             // Exponents from 2^-5000 (1e-1505) to 2^0, parts up to 2^±1200 apart, exact zeros.
             let mut pick = |spread: i32| {
@@ -492,25 +532,32 @@ mod tests {
                 let im = big(next(), e + (next() * f64::from(spread)) as i32);
                 Cx::new(re, im)
             };
-            let (a, b, d, c) = (pick(80), pick(5), pick(80), pick(1200));
+            let k = Coefs {
+                a: pick(80),
+                b: pick(5),
+                aa: pick(80),
+                ab: pick(40),
+                bb: pick(5),
+            };
+            let (d, c) = (pick(80), pick(1200));
             let (mut fast, mut slow) = (d, d);
-            affine_step_fx(&a, &b, &mut fast, &c);
-            affine_step(&a, &b, &mut slow, &c);
+            quad_step_fx(&k, &mut fast, &c);
+            quad_step(&k, &mut slow, &c);
             let mut diff = fast;
             diff.sub_assign(&slow);
             // (Relative to the terms: a sum that cancels is as uncertain either way.)
-            let abs = |z: &Cx<Fx>| {
-                let mut n = Fx::ZERO;
-                z.abs_into(&mut n);
-                n
-            };
-            let dn = abs(&diff);
-            let (mut tol, mut t2) = (abs(&a), abs(&b));
-            tol.mul_assign(&abs(&d));
-            t2.mul_assign(&abs(&c));
-            tol.add_assign(&t2);
+            let mut tol = Fx::ZERO;
+            for t in [
+                prod(&[&k.a, &d]),
+                prod(&[&k.b, &c]),
+                prod(&[&k.aa, &d, &d]),
+                prod(&[&k.ab, &d, &c]),
+                prod(&[&k.bb, &c, &c]),
+            ] {
+                tol.add_assign(&t);
+            }
             tol.mul_assign(&Fx::from(1e-15));
-            assert!(dn <= tol, "case {case}: {fast:?} vs {slow:?}");
+            assert!(abs(&diff) <= tol, "case {case}: {fast:?} vs {slow:?}");
         }
     }
 }

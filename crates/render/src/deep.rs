@@ -25,8 +25,8 @@ use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
-    Bla, BlaSettings, BlaTable, DeltaMachine, F64Jump, PeriodDetector, RefStep, Rung, affine_step,
-    nucleus_offset, suffix_gains,
+    Bla, BlaSettings, BlaTable, Coefs, DeltaMachine, F64Jump, PeriodDetector, RefStep, Rung,
+    nucleus_offset, quad_step, suffix_gains,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
@@ -793,13 +793,22 @@ trait Num: Coef {
     fn within(nd: Self, r: &Rung) -> bool;
     /// An upper bound of `log2 self` (`−∞` for zero).
     fn log2_upper(self) -> f64;
-    /// `δ ← A·δ + B·Δc` of an [`F64Jump`] (only `f64` deltas take them).
+    /// The jump of an [`F64Jump`] (only `f64` deltas take them).
     #[inline(always)]
     fn apply_f64(c: &F64Jump, delta: &mut Cx<Self>, dc: &Cx<Self>) {
         let of = |z: &Cx<f64>| Cx::new(Self::from_f64(z.re, &()), Self::from_f64(z.im, &()));
-        affine_step(&of(&c.a), &of(&c.b), delta, dc);
+        let k = &c.k;
+        let k = Coefs {
+            a: of(&k.a),
+            b: of(&k.b),
+            aa: of(&k.aa),
+            ab: of(&k.ab),
+            bb: of(&k.bb),
+        };
+        quad_step(&k, delta, dc);
     }
-    /// `δ ← A·δ + B·Δc` (`dc` is the pixel's `Δc` in this type, zero when negligible).
+    /// The jump of a tree entry (`dc` is the pixel's `Δc` in this type, zero when
+    /// negligible).
     #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
         let mut d = Cx::new(delta.re.fx(), delta.im.fx());
@@ -827,12 +836,12 @@ impl Num for f64 {
     }
     #[inline(always)]
     fn apply_f64(c: &F64Jump, delta: &mut Cx<f64>, dc: &Cx<f64>) {
-        affine_step(&c.a, &c.b, delta, dc);
+        quad_step(&c.k, delta, dc);
     }
     #[inline(always)]
     fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>) {
-        match &b.ab_f64 {
-            Some((a, bb)) => affine_step(a, bb, delta, dc),
+        match &b.k_f64 {
+            Some(k) => quad_step(k, delta, dc),
             None => {
                 let mut d = Cx::new(Fx::from(delta.re), Fx::from(delta.im));
                 b.apply(&mut d, dc_fx);
@@ -873,7 +882,7 @@ enum Jump<'a> {
 }
 
 impl Jump<'_> {
-    /// `δ ← Aδ + BΔc`; the number of steps skipped.
+    /// The jump (`core::perturb::quad_step`); the number of steps skipped.
     #[inline(always)]
     fn apply<R: Num>(self, delta: &mut Cx<R>, dc: &Cx<R>, dc_fx: &Cx<Fx>) -> u32 {
         match self {
