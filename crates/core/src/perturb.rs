@@ -1491,7 +1491,7 @@ mod tests {
                 entries.extend(level.iter().enumerate().map(|(i, b)| (1 + (i << l), b)));
             }
             let chains = BlaTable::chains(&t.levels[0], set.dc_max);
-            entries.extend(chains.iter().enumerate().skip(1).map(|(m, b)| (m, b)));
+            entries.extend(chains.iter().enumerate().skip(1));
             for (m, b) in entries {
                 let r = b.r.to_f64();
                 if r == 0.0 || b.len < 2 {
