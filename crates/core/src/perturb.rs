@@ -510,19 +510,15 @@ fn abs(z: &Cx<Fx>) -> Fx {
     r
 }
 
-/// Linear coefficients of every register (`δ_reg ≈ a·δx + b·Δc`) through one step, and the
-/// tightest radius constraint met on the way.
+/// Linear coefficients of every register (`δ_reg ≈ a·δx + b·Δc`) through one step: `F'` and
+/// `∂F/∂c` for the nucleus search (the BLA table has its own [`QuadMachine`]).
 struct LinearMachine<'a> {
     a: [Cx<Fx>; 5],
     b: [Cx<Fx>; 5],
     refs: &'a RefStep<Fx>,
     n: u32,
     weights: Weights<Fx>,
-    /// `2ε/(n−1)`: a `T` input may move by this fraction of its own size (see math.md §8).
-    rel: Fx,
-    dc_max: Fx,
     mandelbrot: bool,
-    r: Option<Fx>,
 }
 
 impl Ops for LinearMachine<'_> {
@@ -536,24 +532,7 @@ impl Ops for LinearMachine<'_> {
     fn t(&mut self, dst: Reg, src: Reg) {
         let x = ref_of(self.refs, src);
         let mut s = Scratch::new(&());
-        // The input must stay within rel·|X_src|: |a|·|δx| + |b|·|Δc| ≤ rel·|X_src|.
         let (sa, sb) = (&self.a[src as usize], &self.b[src as usize]);
-        let mut room = abs(x);
-        room.mul_assign(&self.rel);
-        room.sub_mul(&abs(sb), &self.dc_max);
-        let aa = abs(sa);
-        let r = if room <= Fx::ZERO {
-            Fx::ZERO
-        } else if aa.is_zero() {
-            Fx::from(f64::INFINITY)
-        } else {
-            let mut q = room;
-            q.div_assign(&aa);
-            q
-        };
-        if self.r.is_none_or(|old| r < old) {
-            self.r = Some(r);
-        }
         // T'(X) = n X^{n−1}
         let mut dt = Cx::zero(&());
         if self.n == 2 {
@@ -1182,10 +1161,7 @@ impl PeriodDetector {
                     refs: self.1,
                     n: self.0.params.n,
                     weights: self.0.weights.clone(),
-                    rel: Fx::ZERO,
-                    dc_max: Fx::ZERO,
                     mandelbrot: true,
-                    r: None,
                 };
                 m.a[Reg::X as usize] = Cx::from_f64(1.0, 0.0, &());
                 S::step(&mut m);
