@@ -444,6 +444,12 @@ pub struct Bla {
     /// scheme step starts with `T(x)`, whose input the radius holds within `κ|X|`), so
     /// `x2_max·(1 + κ + 3ε)² < R²` rules an escape out (see [`BlaTable::jump_guard`]).
     pub x2_max: f64,
+    /// The `|δ|²` below which the quadratic terms are under `2⁻⁶⁴` of the linear ones (for
+    /// every `|Δc|` of the image as well): there the jump need not compute them, as their sum
+    /// is below the rounding of the linear products themselves. `Fx` deltas (`|δ| < 1e-290`)
+    /// are nearly always there, and their jump does two shared-exponent products instead of
+    /// five.
+    pub lin_nd: Fx,
     valid: Validity,
 }
 
@@ -459,11 +465,12 @@ impl Bla {
             self.len + next.len,
             self.x2_max.max(next.x2_max),
             valid,
+            dc_max,
         )
     }
 
     /// An entry with its `f64` copies filled in.
-    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64, valid: Validity) -> Bla {
+    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64, valid: Validity, dc_max: Fx) -> Bla {
         let rf = r.to_f64();
         Bla {
             k,
@@ -472,14 +479,43 @@ impl Bla {
             r2_f64: rf * rf,
             k_f64: k.to_f64(),
             x2_max,
+            lin_nd: Self::linear_below(&k, r, dc_max),
             valid,
         }
     }
 
-    /// The jump.
+    /// [`Bla::lin_nd`]: with `u = 2⁻⁶⁴`, `|AA||δ| ≤ u|A|`, `|AB||Δc| ≤ u|A|` and
+    /// `|BB||Δc| ≤ u|B|` bound the dropped terms by `2u(|Aδ| + |BΔc|)` (0 if the `Δc` terms
+    /// are too large; at most `r²`, the entry's own bound).
+    fn linear_below(k: &Coefs<Fx>, r: Fx, dc_max: Fx) -> Fx {
+        let u = Fx::new(1.0, -64);
+        let (a, b) = (abs(&k.a), abs(&k.b));
+        let (aa, ab, bb) = (abs(&k.aa), abs(&k.ab), abs(&k.bb));
+        let scaled = |x: Fx, y: Fx| {
+            let mut p = x;
+            p.mul_assign(&y);
+            p
+        };
+        if scaled(ab, dc_max) > scaled(u, a) || scaled(bb, dc_max) > scaled(u, b) {
+            return Fx::ZERO;
+        }
+        let mut lin = scaled(u, a);
+        if lin >= scaled(aa, r) {
+            lin = r;
+        } else {
+            lin.div_assign(&aa);
+        }
+        scaled(lin, lin)
+    }
+
+    /// The jump of a delta with `|δ|² = nd`.
     #[inline(always)]
-    pub fn apply(&self, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
-        crate::xfloat::quad_step_fx(&self.k, delta, dc);
+    pub fn apply(&self, delta: &mut Cx<Fx>, dc: &Cx<Fx>, nd: &Fx) {
+        if *nd < self.lin_nd {
+            crate::xfloat::lin_step_fx(&self.k, delta, dc);
+        } else {
+            crate::xfloat::quad_step_fx(&self.k, delta, dc);
+        }
     }
 }
 
@@ -873,6 +909,7 @@ impl BlaTable {
                             1,
                             xr * xr + xi * xi,
                             valid,
+                            set.dc_max,
                         )
                     })
                     .collect()
@@ -1511,6 +1548,69 @@ mod tests {
             }
         }
         assert!(second_order_mattered > 20, "{second_order_mattered}");
+    }
+
+    /// Below `lin_nd` the first-order jump is the second-order one to within the products'
+    /// rounding: at `0.99·√lin_nd` and the largest `Δc`, for every entry of Picard n=2 and
+    /// n=3 and Ishikawa, with tiny and with larger image radii (where the `Δc` terms rule the
+    /// shortcut out).
+    #[test]
+    fn first_order_jumps_are_taken_only_where_the_quadratic_terms_are_rounding() {
+        let cases = [
+            (SchemeKind::Picard, 2, (-0.1226, 0.7449)),
+            (SchemeKind::Picard, 3, (-0.2, 0.6)),
+            (SchemeKind::Ishikawa, 2, (-0.2, 0.1)),
+        ];
+        let (mut used, mut refused) = (0, 0);
+        let abs_fx = |z: &Cx<Fx>| abs(z);
+        let mul = |a: Fx, b: Fx| {
+            let mut p = a;
+            p.mul_assign(&b);
+            p
+        };
+        for (kind, n, c) in cases {
+            let p = params(kind, n);
+            let refs = to_fx(&reference(&p, c, (0.0, 0.0), 40));
+            for dc_max in [Fx::new(1.0, -700), Fx::from(1e-13)] {
+                let set = BlaSettings {
+                    epsilon: 2f64.powi(-40),
+                    dc_max,
+                    mandelbrot: true,
+                };
+                let t = BlaTable::build(&p, &refs, &set);
+                for b in t.levels.iter().flatten() {
+                    if b.lin_nd.is_zero() {
+                        refused += 1;
+                        continue;
+                    }
+                    assert!(b.lin_nd <= mul(b.r, b.r), "{kind} n={n}: lin_nd above r²");
+                    used += 1;
+                    let mut lin_r = b.lin_nd;
+                    lin_r.sqrt_assign();
+                    let mut d0 = Cx::new(mul(lin_r, Fx::from(0.99 * 0.6)), Fx::ZERO);
+                    d0.im = mul(lin_r, Fx::from(0.99 * 0.8));
+                    let dc = Cx::new(Fx::ZERO, dc_max);
+                    let mut nd = Fx::ZERO;
+                    d0.norm_sqr_into(&mut nd);
+                    let (mut got, mut want) = (d0, d0);
+                    b.apply(&mut got, &dc, &nd);
+                    quad_step(&b.k, &mut want, &dc);
+                    let mut diff = got;
+                    diff.sub_assign(&want);
+                    let mut terms = mul(abs_fx(&b.k.a), abs_fx(&d0));
+                    terms.add_assign(&mul(abs_fx(&b.k.b), dc_max));
+                    assert!(
+                        abs_fx(&diff) <= mul(terms, Fx::new(1.0, -50)),
+                        "{kind} n={n}, {} steps: {got:?} vs {want:?}",
+                        b.len
+                    );
+                }
+            }
+        }
+        assert!(
+            used > 100 && refused > 100,
+            "used {used}, refused {refused}"
+        );
     }
 
     #[test]

@@ -239,6 +239,17 @@ pub fn quad_step_fx(k: &crate::perturb::Coefs<Fx>, delta: &mut Cx<Fx>, dc: &Cx<F
     *delta = Shared::add(u, w).fx();
 }
 
+/// The first-order part of [`quad_step_fx`], `δ ← A·δ + B·Δc`: what the jump computes where
+/// the entry proves the quadratic terms below the products' own rounding
+/// ([`crate::perturb::Bla::apply`]). Two products instead of five.
+#[inline]
+pub fn lin_step_fx(k: &crate::perturb::Coefs<Fx>, delta: &mut Cx<Fx>, dc: &Cx<Fx>) {
+    let (d, c) = (Shared::of(delta), Shared::of(dc));
+    let u = Shared::mul(Shared::of(&k.a), d).norm();
+    let w = Shared::mul(Shared::of(&k.b), c).norm();
+    *delta = Shared::add(u, w).fx();
+}
+
 impl From<f64> for Fx {
     #[inline(always)]
     fn from(v: f64) -> Fx {
@@ -558,6 +569,26 @@ mod tests {
             }
             tol.mul_assign(&Fx::from(1e-15));
             assert!(abs(&diff) <= tol, "case {case}: {fast:?} vs {slow:?}");
+            // The first-order jump against the generic one without quadratic terms.
+            let z = Cx::new(Fx::ZERO, Fx::ZERO);
+            let lin = Coefs {
+                aa: z,
+                ab: z,
+                bb: z,
+                ..k
+            };
+            let (mut fast, mut slow) = (d, d);
+            lin_step_fx(&k, &mut fast, &c);
+            quad_step(&lin, &mut slow, &c);
+            diff = fast;
+            diff.sub_assign(&slow);
+            let mut tol = prod(&[&k.a, &d]);
+            tol.add_assign(&prod(&[&k.b, &c]));
+            tol.mul_assign(&Fx::from(1e-15));
+            assert!(
+                abs(&diff) <= tol,
+                "case {case}, first order: {fast:?} vs {slow:?}"
+            );
         }
     }
 }

@@ -808,11 +808,11 @@ trait Num: Coef {
         quad_step(&k, delta, dc);
     }
     /// The jump of a tree entry (`dc` is the pixel's `Δc` in this type, zero when
-    /// negligible).
+    /// negligible; `nd = |δ|²`).
     #[inline(always)]
-    fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>) {
+    fn apply(b: &Bla, delta: &mut Cx<Self>, _dc: &Cx<Self>, dc_fx: &Cx<Fx>, nd: Self) {
         let mut d = Cx::new(delta.re.fx(), delta.im.fx());
-        b.apply(&mut d, dc_fx);
+        b.apply(&mut d, dc_fx, &nd.fx());
         *delta = Cx::new(Self::of_fx(d.re), Self::of_fx(d.im));
     }
 }
@@ -839,12 +839,12 @@ impl Num for f64 {
         quad_step(&c.k, delta, dc);
     }
     #[inline(always)]
-    fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>) {
+    fn apply(b: &Bla, delta: &mut Cx<f64>, dc: &Cx<f64>, dc_fx: &Cx<Fx>, nd: f64) {
         match &b.k_f64 {
             Some(k) => quad_step(k, delta, dc),
             None => {
                 let mut d = Cx::new(Fx::from(delta.re), Fx::from(delta.im));
-                b.apply(&mut d, dc_fx);
+                b.apply(&mut d, dc_fx, &Fx::from(nd));
                 *delta = Cx::new(d.re.to_f64(), d.im.to_f64());
             }
         }
@@ -884,10 +884,10 @@ enum Jump<'a> {
 impl Jump<'_> {
     /// The jump (`core::perturb::quad_step`); the number of steps skipped.
     #[inline(always)]
-    fn apply<R: Num>(self, delta: &mut Cx<R>, dc: &Cx<R>, dc_fx: &Cx<Fx>) -> u32 {
+    fn apply<R: Num>(self, delta: &mut Cx<R>, dc: &Cx<R>, dc_fx: &Cx<Fx>, nd: R) -> u32 {
         match self {
             Jump::Tree(b) => {
-                R::apply(b, delta, dc, dc_fx);
+                R::apply(b, delta, dc, dc_fx, nd);
                 b.len
             }
             Jump::F64(c) => {
@@ -1270,7 +1270,7 @@ fn run<'a, S: Scheme, R: Num>(
         }
         if let Some(jp) = jump {
             tmp = *dm.delta();
-            let len = jp.apply(&mut tmp, dm.dc(), &px.dc);
+            let len = jp.apply(&mut tmp, dm.dc(), &px.dc, nd);
             dm.set_delta(&tmp);
             m += len as usize;
             k += len;
@@ -2015,7 +2015,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     let dl = *vm.delta();
                     let mut di = Cx::new(dl.re.lane(i), dl.im.lane(i));
                     let dci = Cx::new(dc.re.lane(i), dc.im.lane(i));
-                    let len = jp.apply(&mut di, &dci, &px.dc) as usize;
+                    let len = jp.apply(&mut di, &dci, &px.dc, nd.lane(i)) as usize;
                     if !px.f64_ok(di.re * di.re + di.im * di.im, F64_LOW) {
                         switch |= 1 << i;
                     }
