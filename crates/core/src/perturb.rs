@@ -450,27 +450,39 @@ pub struct Bla {
     /// are nearly always there, and their jump does two shared-exponent products instead of
     /// five.
     pub lin_nd: Fx,
+}
+
+/// A table entry while the table is built: the entry and the [`Validity`] bounds that merging
+/// needs. The stored entries drop the bounds (144 of ~430 bytes), which no lookup reads.
+#[derive(Clone, Copy, Debug)]
+struct Built {
+    bla: Bla,
     valid: Validity,
 }
 
-impl Bla {
+impl Built {
     /// `self` followed by `next`: the coefficients of [`Coefs::then`], and the radius of
     /// the merged bounds (at most `self`'s: the bounds only grow).
-    pub fn then(&self, next: &Bla, dc_max: Fx) -> Bla {
-        let valid = self.valid.then(&self.k, &next.valid);
+    fn then(&self, next: &Built, dc_max: Fx) -> Built {
+        let (a, b) = (&self.bla, &next.bla);
+        let valid = self.valid.then(&a.k, &next.valid);
         let r = valid.radius(dc_max);
-        Bla::new(
-            self.k.then(&next.k),
-            if r < self.r { r } else { self.r },
-            self.len + next.len,
-            self.x2_max.max(next.x2_max),
+        Built {
+            bla: Bla::new(
+                a.k.then(&b.k),
+                if r < a.r { r } else { a.r },
+                a.len + b.len,
+                a.x2_max.max(b.x2_max),
+                dc_max,
+            ),
             valid,
-            dc_max,
-        )
+        }
     }
+}
 
+impl Bla {
     /// An entry with its `f64` copies filled in.
-    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64, valid: Validity, dc_max: Fx) -> Bla {
+    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64, dc_max: Fx) -> Bla {
         let rf = r.to_f64();
         Bla {
             k,
@@ -480,7 +492,6 @@ impl Bla {
             k_f64: k.to_f64(),
             x2_max,
             lin_nd: Self::linear_below(&k, r, dc_max),
-            valid,
         }
     }
 
@@ -860,10 +871,12 @@ impl Rung {
 }
 
 impl BlaTable {
-    /// Bytes a table for `steps` reference steps takes: about two tree entries and one tree
-    /// rung and compact copy per step, and one chain with its key and length.
+    /// Bytes a table for `steps` reference steps takes at its peak, while it is built: about
+    /// two tree entries and one tree rung and compact copy per step, one chain with its key and
+    /// length, and the single steps' bounds, which the build keeps until the chains are made.
     pub fn bytes_for(steps: u64) -> u64 {
-        let per_step = 2 * size_of::<Bla>()
+        let per_step = size_of::<Built>()
+            + 2 * size_of::<Bla>()
             + size_of::<Rung>()
             + 2 * size_of::<F64Jump>()
             + size_of::<ChainKey>()
@@ -874,10 +887,84 @@ impl BlaTable {
     /// Builds the table for the reference steps `refs` (all of them: the last one's `X` is the
     /// end of the orbit and has no step).
     pub fn build(params: &SchemeParams, refs: &[RefStep<Fx>], set: &BlaSettings) -> BlaTable {
+        let steps = refs.len().saturating_sub(1);
+        let single = Self::singles(params, &refs[..steps], set);
+        let merge = |prev: &[Built]| -> Vec<Built> {
+            prev.par_chunks_exact(2)
+                .map(|p| p[0].then(&p[1], set.dc_max))
+                .collect()
+        };
+        let stored = |level: &[Built]| -> Vec<Bla> { level.iter().map(|b| b.bla).collect() };
+        // Each merged level keeps its bounds only until the level above is built; the single
+        // steps keep theirs for the chains, and are stored last.
+        let mut levels = vec![Vec::new()];
+        // Level 1 pairs the steps from index 1 on (see the type's doc).
+        let mut next = merge(single.get(1..).unwrap_or(&[]));
+        while !next.is_empty() {
+            let above = merge(&next);
+            levels.push(stored(&next));
+            next = above;
+        }
+        // Chains stretch by stretch, each kept only as its compact jumps and lookup keys.
+        let (chains, chain_keys): (Vec<Vec<F64Jump>>, Vec<Vec<ChainKey>>) =
+            Self::stretches(&single)
+                .into_par_iter()
+                .map(|(from, to)| {
+                    let built = Self::stretch_chains(&single[from..to], set.dc_max);
+                    let keys = built.iter().map(|c| {
+                        let pass = match single.get(to) {
+                            Some(dip) => Rung::of(&c.then(dip, set.dc_max).bla),
+                            None => Rung::NEVER,
+                        };
+                        ChainKey {
+                            rung: Rung::of(&c.bla),
+                            pass_r2_f64: pass.r2_f64,
+                            pass_r2: pass.r2,
+                        }
+                    });
+                    let keys = keys.collect();
+                    (built.iter().map(|c| F64Jump::of(&c.bla)).collect(), keys)
+                })
+                .unzip();
+        let (chains, chain_keys) = (chains.concat(), chain_keys.concat());
+        levels[0] = stored(&single);
+        drop(single);
+        let top = levels.len().saturating_sub(1);
+        let mut rungs = Vec::new();
+        for m in (1..steps).step_by(2) {
+            debug_assert_eq!(rungs.len(), Self::rung_offset(m, top));
+            // (An entry that would run past the end does not exist; its rung never passes.)
+            rungs.extend(
+                (1..=Self::top_at(m, top)).map(|j| match levels[j].get((m - 1) >> j) {
+                    Some(b) => Rung::of(b),
+                    None => Rung::NEVER,
+                }),
+            );
+        }
+        let compact = levels
+            .iter()
+            .enumerate()
+            .map(|(l, level)| match l {
+                0 => Vec::new(),
+                _ => level.iter().map(F64Jump::of).collect(),
+            })
+            .collect();
+        BlaTable {
+            levels,
+            rungs,
+            chain_lens: chains.iter().map(|c| c.len).collect(),
+            chains,
+            chain_keys,
+            compact,
+        }
+    }
+
+    /// The single-step entries of the reference steps `refs`, with their bounds.
+    fn singles(params: &SchemeParams, refs: &[RefStep<Fx>], set: &BlaSettings) -> Vec<Built> {
         struct Level0<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a BlaSettings);
         impl WithScheme for Level0<'_> {
-            type Output = Vec<Bla>;
-            fn run<S: Scheme>(self) -> Vec<Bla> {
+            type Output = Vec<Built>;
+            fn run<S: Scheme>(self) -> Vec<Built> {
                 let (p, refs, set) = (self.0, self.1, self.2);
                 let weights = Weights::<Fx>::new(p, &());
                 let acc = set.epsilon / f64::from(p.n - 1);
@@ -903,112 +990,64 @@ impl BlaTable {
                         S::step(&mut m);
                         let (xr, xi) = r.x.to_f64();
                         let valid = m.valid;
-                        Bla::new(
-                            m.coefs(Reg::X),
-                            valid.radius(set.dc_max),
-                            1,
-                            xr * xr + xi * xi,
+                        Built {
+                            bla: Bla::new(
+                                m.coefs(Reg::X),
+                                valid.radius(set.dc_max),
+                                1,
+                                xr * xr + xi * xi,
+                                set.dc_max,
+                            ),
                             valid,
-                            set.dc_max,
-                        )
+                        }
                     })
                     .collect()
             }
         }
-        let steps = refs.len().saturating_sub(1);
-        let mut levels = vec![dispatch(params.kind, Level0(params, &refs[..steps], set))];
-        let merge = |prev: &[Bla]| -> Vec<Bla> {
-            prev.par_chunks_exact(2)
-                .map(|p| p[0].then(&p[1], set.dc_max))
-                .collect()
-        };
-        // Level 1 pairs the steps from index 1 on (see the type's doc).
-        let mut next = merge(levels[0].get(1..).unwrap_or(&[]));
-        while !next.is_empty() {
-            let above = merge(&next);
-            levels.push(next);
-            next = above;
-        }
-        let top = levels.len().saturating_sub(1);
-        let mut rungs = Vec::new();
-        for m in (1..steps).step_by(2) {
-            debug_assert_eq!(rungs.len(), Self::rung_offset(m, top));
-            // (An entry that would run past the end does not exist; its rung never passes.)
-            rungs.extend(
-                (1..=Self::top_at(m, top)).map(|j| match levels[j].get((m - 1) >> j) {
-                    Some(b) => Rung::of(b),
-                    None => Rung::NEVER,
-                }),
-            );
-        }
-        let full = Self::chains(&levels[0], set.dc_max);
-        let chain_keys = full
-            .par_iter()
-            .enumerate()
-            .map(|(m, c)| {
-                let pass = match levels[0].get(m + c.len as usize) {
-                    Some(dip) => Rung::of(&c.then(dip, set.dc_max)),
-                    None => Rung::NEVER,
-                };
-                ChainKey {
-                    rung: Rung::of(c),
-                    pass_r2_f64: pass.r2_f64,
-                    pass_r2: pass.r2,
-                }
-            })
-            .collect();
-        let chains: Vec<F64Jump> = full.iter().map(F64Jump::of).collect();
-        let compact = levels
-            .iter()
-            .enumerate()
-            .map(|(l, level)| match l {
-                0 => Vec::new(),
-                _ => level.iter().map(F64Jump::of).collect(),
-            })
-            .collect();
-        BlaTable {
-            levels,
-            rungs,
-            chain_lens: chains.iter().map(|c| c.len).collect(),
-            chains,
-            chain_keys,
-            compact,
-        }
+        dispatch(params.kind, Level0(params, refs, set))
     }
 
     /// Whether step `q` of `single` (the level-0 entries) is a dip (see [`BlaTable::chains`]).
-    fn is_dip(single: &[Bla], q: usize) -> bool {
+    fn is_dip(single: &[Built], q: usize) -> bool {
         let theta = Fx::from(DIP_RATIO);
         let lower = |i: usize| {
-            let mut t = single[i].r;
+            let mut t = single[i].bla.r;
             t.mul_assign(&theta);
-            single[q].r < t
+            single[q].bla.r < t
         };
         q >= 1 && q + 1 < single.len() && lower(q - 1) && lower(q + 1)
     }
 
-    /// The chains of the single steps `single`, built from the end: the chain at `m` is step
-    /// `m` alone before a dip, else step `m` followed by the chain at `m + 1`.
-    ///
-    /// The stretches between dips do not depend on each other, so they are built in parallel.
-    fn chains(single: &[Bla], dc_max: Fx) -> Vec<Bla> {
+    /// Every chain of the single steps `single`, as [`BlaTable::build`] makes them stretch by
+    /// stretch (there each stretch's chains are kept only as compact jumps and keys).
+    #[cfg(test)]
+    fn chains(single: &[Built], dc_max: Fx) -> Vec<Built> {
+        let stretches: Vec<Vec<Built>> = Self::stretches(single)
+            .into_iter()
+            .map(|(from, to)| Self::stretch_chains(&single[from..to], dc_max))
+            .collect();
+        stretches.concat()
+    }
+
+    /// The stretches `from..to` between dips (each dip starts one).
+    fn stretches(single: &[Built]) -> Vec<(usize, usize)> {
         let mut starts: Vec<usize> = (1..single.len())
             .filter(|&q| Self::is_dip(single, q))
             .collect();
         starts.insert(0, 0);
         starts.push(single.len());
-        let stretches: Vec<Vec<Bla>> = starts
-            .par_windows(2)
-            .map(|w| {
-                let part = &single[w[0]..w[1]];
-                let mut chains = part.to_vec();
-                for m in (0..part.len().saturating_sub(1)).rev() {
-                    chains[m] = part[m].then(&chains[m + 1], dc_max);
-                }
-                chains
-            })
-            .collect();
-        stretches.concat()
+        starts.windows(2).map(|w| (w[0], w[1])).collect()
+    }
+
+    /// The chains of one stretch between dips, built from its end: the chain at `m` is step
+    /// `m` alone before the dip, else step `m` followed by the chain at `m + 1`. The
+    /// stretches do not depend on each other, so they are built in parallel.
+    fn stretch_chains(part: &[Built], dc_max: Fx) -> Vec<Built> {
+        let mut chains = part.to_vec();
+        for m in (0..part.len().saturating_sub(1)).rev() {
+            chains[m] = part[m].then(&chains[m + 1], dc_max);
+        }
+        chains
     }
 
     /// The chain that starts at reference index `m ≥ 1` if it is at least two steps and more
@@ -1443,13 +1482,16 @@ mod tests {
     }
 
     /// A table for a Mandelbrot reference with `ε = 1e-10` and no `Δc`.
-    fn small_table(p: &SchemeParams, fx: &[RefStep<Fx>]) -> BlaTable {
-        let set = BlaSettings {
+    fn small_settings() -> BlaSettings {
+        BlaSettings {
             epsilon: 1e-10,
             dc_max: Fx::ZERO,
             mandelbrot: true,
-        };
-        BlaTable::build(p, fx, &set)
+        }
+    }
+
+    fn small_table(p: &SchemeParams, fx: &[RefStep<Fx>]) -> BlaTable {
+        BlaTable::build(p, fx, &small_settings())
     }
 
     #[test]
@@ -1498,12 +1540,17 @@ mod tests {
                 dc_max: Fx::from(dc_max),
                 mandelbrot: true,
             };
-            let t = BlaTable::build(&p, &to_fx(&refs), &set);
+            let fx = to_fx(&refs);
+            let t = BlaTable::build(&p, &fx, &set);
             let mut entries: Vec<(usize, &Bla)> = Vec::new();
             for (l, level) in t.levels.iter().enumerate().skip(1) {
                 entries.extend(level.iter().enumerate().map(|(i, b)| (1 + (i << l), b)));
             }
-            let chains = BlaTable::chains(&t.levels[0], set.dc_max);
+            let single = BlaTable::singles(&p, &fx[..fx.len() - 1], &set);
+            let chains: Vec<Bla> = BlaTable::chains(&single, set.dc_max)
+                .iter()
+                .map(|c| c.bla)
+                .collect();
             entries.extend(chains.iter().enumerate().skip(1));
             for (m, b) in entries {
                 let r = b.r.to_f64();
@@ -1672,8 +1719,9 @@ mod tests {
         let p = params(SchemeKind::Picard, 2);
         // Near the period-3 nucleus X comes back near 0 every third step: dips.
         let refs = reference(&p, (-0.1226, 0.7449), (0.0, 0.0), 61);
-        let t = small_table(&p, &to_fx(&refs));
-        let single = &t.levels[0];
+        let fx = to_fx(&refs);
+        let t = small_table(&p, &fx);
+        let single = &BlaTable::singles(&p, &fx[..fx.len() - 1], &small_settings());
         let dips: Vec<usize> = (0..single.len())
             .filter(|&q| BlaTable::is_dip(single, q))
             .collect();
@@ -1688,10 +1736,11 @@ mod tests {
                 .copied()
                 .find(|&q| q > m)
                 .unwrap_or(single.len());
-            let mut want = single[m];
+            let mut built = single[m];
             for s in &single[m + 1..end] {
-                want = want.then(s, Fx::ZERO);
+                built = built.then(s, Fx::ZERO);
             }
+            let want = built.bla;
             let got = &t.chains[m];
             let got_r2 = t.chain_keys[m].rung.r2_f64;
             assert_eq!(got.len as usize, end - m, "chain at {m}");
@@ -1709,7 +1758,7 @@ mod tests {
             );
             assert!(close((got_r2, 0.0), (want.r2_f64, 0.0)), "r at {m}");
             // The lookup: long enough, inside `end`, within the chain and unable to pass the dip.
-            let pass = single.get(end).map(|d| want.then(d, Fx::ZERO));
+            let pass = single.get(end).map(|d| built.then(d, Fx::ZERO).bla);
             for limit in [0.0, 1e-30, 1e-12, 1e-6, 1.0] {
                 for stop in [end, end + 1, single.len()] {
                     let found = t.chain(m, stop, 0, |r| r.r2_f64 > limit);
