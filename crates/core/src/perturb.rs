@@ -272,25 +272,20 @@ impl Coefs<Fx> {
     /// and drops the third- and fourth-order rest.
     fn then(&self, next: &Coefs<Fx>) -> Coefs<Fx> {
         let mut s = Scratch::new(&());
-        let mul = |x: &Cx<Fx>, y: &Cx<Fx>, s: &mut Scratch<Fx>| {
-            let mut z = *x;
-            z.mul_assign(y, s);
-            z
-        };
         let (a1, b1) = (&self.a, &self.b);
-        let a = mul(&next.a, a1, &mut s);
-        let mut b = mul(&next.a, b1, &mut s);
+        let a = cx_mul(&next.a, a1, &mut s);
+        let mut b = cx_mul(&next.a, b1, &mut s);
         b.add_assign(&next.b);
-        let mut aa = mul(&next.a, &self.aa, &mut s);
-        aa.add_assign(&mul(&next.aa, &mul(a1, a1, &mut s), &mut s));
-        let mut ab = mul(&next.a, &self.ab, &mut s);
-        let mut two_a1b1 = mul(a1, b1, &mut s);
+        let mut aa = cx_mul(&next.a, &self.aa, &mut s);
+        aa.add_assign(&cx_mul(&next.aa, &cx_mul(a1, a1, &mut s), &mut s));
+        let mut ab = cx_mul(&next.a, &self.ab, &mut s);
+        let mut two_a1b1 = cx_mul(a1, b1, &mut s);
         two_a1b1.scale_assign(&Fx::from(2.0));
-        ab.add_assign(&mul(&next.aa, &two_a1b1, &mut s));
-        ab.add_assign(&mul(&next.ab, a1, &mut s));
-        let mut bb = mul(&next.a, &self.bb, &mut s);
-        bb.add_assign(&mul(&next.aa, &mul(b1, b1, &mut s), &mut s));
-        bb.add_assign(&mul(&next.ab, b1, &mut s));
+        ab.add_assign(&cx_mul(&next.aa, &two_a1b1, &mut s));
+        ab.add_assign(&cx_mul(&next.ab, a1, &mut s));
+        let mut bb = cx_mul(&next.a, &self.bb, &mut s);
+        bb.add_assign(&cx_mul(&next.aa, &cx_mul(b1, b1, &mut s), &mut s));
+        bb.add_assign(&cx_mul(&next.ab, b1, &mut s));
         bb.add_assign(&next.bb);
         Coefs { a, b, aa, ab, bb }
     }
@@ -333,23 +328,18 @@ impl Validity {
     /// The validity of `first` followed by `second`, whose `T` inputs, in `first`'s input,
     /// have the coefficients of [`Coefs::then`]: bounded term by term.
     fn then(&self, first: &Coefs<Fx>, second: &Validity) -> Validity {
-        let m = |a: Fx, b: Fx| {
-            let mut p = a;
-            p.mul_assign(&b);
-            p
-        };
         let (a1, b1) = (abs(&first.a), abs(&first.b));
         let (aa1, ab1, bb1) = (abs(&first.aa), abs(&first.ab), abs(&first.bb));
         // (g_a, g_aa, g_ab, g_bb) of the second half → its T inputs' quadratic parts.
         let quad = |ga: Fx, gaa: Fx, gab: Fx, gbb: Fx| -> [Fx; 3] {
-            let mut aa = m(ga, aa1);
-            aa.add_assign(&m(gaa, m(a1, a1)));
-            let mut ab = m(ga, ab1);
-            ab.add_assign(&m(m(gaa, a1), m(b1, Fx::from(2.0))));
-            ab.add_assign(&m(gab, a1));
-            let mut bb = m(ga, bb1);
-            bb.add_assign(&m(gaa, m(b1, b1)));
-            bb.add_assign(&m(gab, b1));
+            let mut aa = fx_mul(ga, aa1);
+            aa.add_assign(&fx_mul(gaa, fx_mul(a1, a1)));
+            let mut ab = fx_mul(ga, ab1);
+            ab.add_assign(&fx_mul(fx_mul(gaa, a1), fx_mul(b1, Fx::from(2.0))));
+            ab.add_assign(&fx_mul(gab, a1));
+            let mut bb = fx_mul(ga, bb1);
+            bb.add_assign(&fx_mul(gaa, fx_mul(b1, b1)));
+            bb.add_assign(&fx_mul(gab, b1));
             bb.add_assign(&gbb);
             [aa, ab, bb]
         };
@@ -358,18 +348,18 @@ impl Validity {
         let [gaa, gab, gbb] = quad(g[0], g[1], g[2], g[3]);
         let h = &second.size;
         let [haa, hab, hbb] = quad(h[0], h[2], h[3], h[4]);
-        let mut hb = m(h[0], b1);
+        let mut hb = fx_mul(h[0], b1);
         hb.add_assign(&h[1]);
         let (f, e) = (&self.acc, &self.size);
         Validity {
             acc: [
-                max(f[0], m(g[0], a1)),
+                max(f[0], fx_mul(g[0], a1)),
                 max(f[1], gaa),
                 max(f[2], gab),
                 max(f[3], gbb),
             ],
             size: [
-                max(e[0], m(h[0], a1)),
+                max(e[0], fx_mul(h[0], a1)),
                 max(e[1], hb),
                 max(e[2], haa),
                 max(e[3], hab),
@@ -380,18 +370,13 @@ impl Validity {
 
     /// The largest `|δ|` for which both bounds hold with `|Δc| ≤ dc_max` (0 if none).
     fn radius(&self, dc_max: Fx) -> Fx {
-        let m = |a: Fx, b: Fx| {
-            let mut p = a;
-            p.mul_assign(&b);
-            p
-        };
-        let c2 = m(dc_max, dc_max);
+        let c2 = fx_mul(dc_max, dc_max);
         let (g, h) = (&self.acc, &self.size);
-        let acc = solve(g[1], m(g[2], dc_max), m(g[3], c2));
+        let acc = solve(g[1], fx_mul(g[2], dc_max), fx_mul(g[3], c2));
         let mut lin = h[0];
-        lin.add_assign(&m(h[3], dc_max));
-        let mut con = m(h[1], dc_max);
-        con.add_assign(&m(h[4], c2));
+        lin.add_assign(&fx_mul(h[3], dc_max));
+        let mut con = fx_mul(h[1], dc_max);
+        con.add_assign(&fx_mul(h[4], c2));
         let size = solve(h[2], lin, con);
         if acc < size { acc } else { size }
     }
@@ -502,21 +487,16 @@ impl Bla {
         let u = Fx::new(1.0, -64);
         let (a, b) = (abs(&k.a), abs(&k.b));
         let (aa, ab, bb) = (abs(&k.aa), abs(&k.ab), abs(&k.bb));
-        let scaled = |x: Fx, y: Fx| {
-            let mut p = x;
-            p.mul_assign(&y);
-            p
-        };
-        if scaled(ab, dc_max) > scaled(u, a) || scaled(bb, dc_max) > scaled(u, b) {
+        if fx_mul(ab, dc_max) > fx_mul(u, a) || fx_mul(bb, dc_max) > fx_mul(u, b) {
             return Fx::ZERO;
         }
-        let mut lin = scaled(u, a);
-        if lin >= scaled(aa, r) {
+        let mut lin = fx_mul(u, a);
+        if lin >= fx_mul(aa, r) {
             lin = r;
         } else {
             lin.div_assign(&aa);
         }
-        scaled(lin, lin)
+        fx_mul(lin, lin)
     }
 
     /// The jump of a delta with `|δ|² = nd`.
@@ -549,6 +529,20 @@ pub fn quad_step<R: Real>(k: &Coefs<R>, delta: &mut Cx<R>, dc: &Cx<R>) {
     t.assign_mul(&v, dc);
     u.add_assign(&t);
     *delta = u;
+}
+
+/// `a·b` as a value (the `Fx` operations assign in place).
+fn fx_mul(a: Fx, b: Fx) -> Fx {
+    let mut p = a;
+    p.mul_assign(&b);
+    p
+}
+
+/// `x·y` as a value.
+fn cx_mul(x: &Cx<Fx>, y: &Cx<Fx>, s: &mut Scratch<Fx>) -> Cx<Fx> {
+    let mut z = *x;
+    z.mul_assign(y, s);
+    z
 }
 
 fn abs(z: &Cx<Fx>) -> Fx {
@@ -710,25 +704,20 @@ impl Ops for QuadMachine<'_> {
         }
         t1.scale_assign(&Fx::from(f64::from(n)));
         t2.scale_assign(&Fx::from(f64::from(n * (n - 1) / 2)));
-        let mul = |x: &Cx<Fx>, y: &Cx<Fx>, s: &mut Scratch<Fx>| {
-            let mut z = *x;
-            z.mul_assign(y, s);
-            z
-        };
-        let mut nb = mul(&t1, &k.b, &mut s);
+        let mut nb = cx_mul(&t1, &k.b, &mut s);
         if self.mandelbrot {
             nb.re.add_assign(&Fx::from(1.0));
         }
-        let mut naa = mul(&t1, &k.aa, &mut s);
-        naa.add_assign(&mul(&t2, &mul(&k.a, &k.a, &mut s), &mut s));
-        let mut nab = mul(&t1, &k.ab, &mut s);
-        let mut two_ab = mul(&k.a, &k.b, &mut s);
+        let mut naa = cx_mul(&t1, &k.aa, &mut s);
+        naa.add_assign(&cx_mul(&t2, &cx_mul(&k.a, &k.a, &mut s), &mut s));
+        let mut nab = cx_mul(&t1, &k.ab, &mut s);
+        let mut two_ab = cx_mul(&k.a, &k.b, &mut s);
         two_ab.scale_assign(&Fx::from(2.0));
-        nab.add_assign(&mul(&t2, &two_ab, &mut s));
-        let mut nbb = mul(&t1, &k.bb, &mut s);
-        nbb.add_assign(&mul(&t2, &mul(&k.b, &k.b, &mut s), &mut s));
+        nab.add_assign(&cx_mul(&t2, &two_ab, &mut s));
+        let mut nbb = cx_mul(&t1, &k.bb, &mut s);
+        nbb.add_assign(&cx_mul(&t2, &cx_mul(&k.b, &k.b, &mut s), &mut s));
         let d = dst as usize;
-        self.c[CA][d] = mul(&t1, &k.a, &mut s);
+        self.c[CA][d] = cx_mul(&t1, &k.a, &mut s);
         self.c[CB][d] = nb;
         self.c[CAA][d] = naa;
         self.c[CAB][d] = nab;
@@ -1610,11 +1599,6 @@ mod tests {
         ];
         let (mut used, mut refused) = (0, 0);
         let abs_fx = |z: &Cx<Fx>| abs(z);
-        let mul = |a: Fx, b: Fx| {
-            let mut p = a;
-            p.mul_assign(&b);
-            p
-        };
         for (kind, n, c) in cases {
             let p = params(kind, n);
             let refs = to_fx(&reference(&p, c, (0.0, 0.0), 40));
@@ -1630,12 +1614,15 @@ mod tests {
                         refused += 1;
                         continue;
                     }
-                    assert!(b.lin_nd <= mul(b.r, b.r), "{kind} n={n}: lin_nd above r²");
+                    assert!(
+                        b.lin_nd <= fx_mul(b.r, b.r),
+                        "{kind} n={n}: lin_nd above r²"
+                    );
                     used += 1;
                     let mut lin_r = b.lin_nd;
                     lin_r.sqrt_assign();
-                    let mut d0 = Cx::new(mul(lin_r, Fx::from(0.99 * 0.6)), Fx::ZERO);
-                    d0.im = mul(lin_r, Fx::from(0.99 * 0.8));
+                    let mut d0 = Cx::new(fx_mul(lin_r, Fx::from(0.99 * 0.6)), Fx::ZERO);
+                    d0.im = fx_mul(lin_r, Fx::from(0.99 * 0.8));
                     let dc = Cx::new(Fx::ZERO, dc_max);
                     let mut nd = Fx::ZERO;
                     d0.norm_sqr_into(&mut nd);
@@ -1644,10 +1631,10 @@ mod tests {
                     quad_step(&b.k, &mut want, &dc);
                     let mut diff = got;
                     diff.sub_assign(&want);
-                    let mut terms = mul(abs_fx(&b.k.a), abs_fx(&d0));
-                    terms.add_assign(&mul(abs_fx(&b.k.b), dc_max));
+                    let mut terms = fx_mul(abs_fx(&b.k.a), abs_fx(&d0));
+                    terms.add_assign(&fx_mul(abs_fx(&b.k.b), dc_max));
                     assert!(
-                        abs_fx(&diff) <= mul(terms, Fx::new(1.0, -50)),
+                        abs_fx(&diff) <= fx_mul(terms, Fx::new(1.0, -50)),
                         "{kind} n={n}, {} steps: {got:?} vs {want:?}",
                         b.len
                     );
