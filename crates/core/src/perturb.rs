@@ -438,7 +438,7 @@ pub struct Bla {
 }
 
 /// A table entry while the table is built: the entry and the [`Validity`] bounds that merging
-/// needs. The stored entries drop the bounds (144 of ~430 bytes), which no lookup reads.
+/// needs. The stored entries (~300 bytes) drop the bounds (144 bytes), which no lookup reads.
 #[derive(Clone, Copy, Debug)]
 struct Built {
     bla: Bla,
@@ -791,7 +791,7 @@ pub struct BlaTable {
 
 /// A jump over `len` steps with `f64` coefficients: a chain (chains serve `f64` deltas only),
 /// or the compact copy of a tree entry that `f64` deltas read instead of the entry. 88 bytes
-/// where a [`Bla`] takes about four times that: a jump on the `1e50` view is bound by the
+/// where a [`Bla`] takes over three times that: a jump on the `1e50` view is bound by the
 /// latency of these reads (`len` 0: the coefficients do not fit `f64`).
 #[derive(Clone, Copy, Debug)]
 pub struct F64Jump {
