@@ -433,7 +433,7 @@ pub struct Bla {
     /// every `|Δc|` of the image as well): there the jump need not compute them, as their sum
     /// is below the rounding of the linear products themselves. `Fx` deltas (`|δ| < 1e-290`)
     /// are nearly always there, and their jump does two shared-exponent products instead of
-    /// five.
+    /// five. (Set when the entry is stored: [`Built::stored`].)
     pub lin_nd: Fx,
 }
 
@@ -458,16 +458,26 @@ impl Built {
                 if r < a.r { r } else { a.r },
                 a.len + b.len,
                 a.x2_max.max(b.x2_max),
-                dc_max,
             ),
             valid,
+        }
+    }
+
+    /// The entry as the table stores it: without the bounds, with its [`Bla::lin_nd`] (only
+    /// stored entries are jumped with, so the chains and pass tests of the build skip it).
+    fn stored(&self, dc_max: Fx) -> Bla {
+        let b = &self.bla;
+        Bla {
+            lin_nd: Bla::linear_below(&b.k, b.r, dc_max),
+            ..*b
         }
     }
 }
 
 impl Bla {
-    /// An entry with its `f64` copies filled in.
-    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64, dc_max: Fx) -> Bla {
+    /// An entry with its `f64` copies filled in (`lin_nd` 0, the full jump, until
+    /// [`Built::stored`]).
+    fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64) -> Bla {
         let rf = r.to_f64();
         Bla {
             k,
@@ -476,7 +486,7 @@ impl Bla {
             r2_f64: rf * rf,
             k_f64: k.to_f64(),
             x2_max,
-            lin_nd: Self::linear_below(&k, r, dc_max),
+            lin_nd: Fx::ZERO,
         }
     }
 
@@ -883,7 +893,8 @@ impl BlaTable {
                 .map(|p| p[0].then(&p[1], set.dc_max))
                 .collect()
         };
-        let stored = |level: &[Built]| -> Vec<Bla> { level.iter().map(|b| b.bla).collect() };
+        let stored =
+            |level: &[Built]| -> Vec<Bla> { level.iter().map(|b| b.stored(set.dc_max)).collect() };
         // Each merged level keeps its bounds only until the level above is built; the single
         // steps keep theirs for the chains, and are stored last.
         let mut levels = vec![Vec::new()];
@@ -900,7 +911,7 @@ impl BlaTable {
                 .into_par_iter()
                 .map(|(from, to)| {
                     let built = Self::stretch_chains(&single[from..to], set.dc_max);
-                    let keys = built.iter().map(|c| {
+                    let key = |c: &Built| {
                         let pass = match single.get(to) {
                             Some(dip) => Rung::of(&c.then(dip, set.dc_max).bla),
                             None => Rung::NEVER,
@@ -910,9 +921,9 @@ impl BlaTable {
                             pass_r2_f64: pass.r2_f64,
                             pass_r2: pass.r2,
                         }
-                    });
-                    let keys = keys.collect();
-                    (built.iter().map(|c| F64Jump::of(&c.bla)).collect(), keys)
+                    };
+                    let jumps = built.iter().map(|c| F64Jump::of(&c.bla)).collect();
+                    (jumps, built.iter().map(key).collect())
                 })
                 .unzip();
         let (chains, chain_keys) = (chains.concat(), chain_keys.concat());
@@ -985,7 +996,6 @@ impl BlaTable {
                                 valid.radius(set.dc_max),
                                 1,
                                 xr * xr + xi * xi,
-                                set.dc_max,
                             ),
                             valid,
                         }
