@@ -23,6 +23,9 @@ pub struct ReferenceOrbit {
     pub escaped: bool,
     /// Precision it was computed at.
     pub bits: u32,
+    /// `(s, p)` when the MPFR orbit came back exactly to `X_s` at step `s + p`: every entry
+    /// from there on is a copy of the one `p` before (computing it would give the same bits).
+    pub cycle: Option<(usize, usize)>,
 }
 
 impl ReferenceOrbit {
@@ -101,18 +104,36 @@ pub fn reference_orbit_until(
     let zero_f = Cx::new(0.0, 0.0);
     let zero_x = Cx::new(Fx::ZERO, Fx::ZERO);
     let cap = (max_steps as usize + 1).min(1 << 20);
-    let (mut f, mut x) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
+    let mut f: Vec<RefStep<f64>> = Vec::with_capacity(cap);
+    let mut x: Vec<RefStep<Fx>> = Vec::with_capacity(cap);
     let mut escaped = false;
     let mut stopped = false;
     let bail_f64 = m.bailout_sq().0.to_f64();
+    // Brent's cycle search, exact: `X` is saved at `k = 2^j` and every later iterate compared
+    // with it bit for bit. The step is a function of `X` alone (the stages and scratch are
+    // recomputed from it), so once `X_k = X_{k−p}` in MPFR the rest of the computed orbit
+    // repeats the last `p` entries exactly: they are copied instead of computed. Orbits
+    // attracted to a cycle (interior-centred views) reach this once they have converged to the
+    // working precision, and the MPFR cost of the remaining steps to max_iter is saved.
+    let mut saved: Option<(usize, Cx<Mpfr>)> = None;
+    let mut period: Option<usize> = None;
+    let mut cycle = None;
     for k in 0..=max_steps {
-        let xk = m.x();
-        let (xf, xx) = (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(xk));
+        let ku = k as usize;
+        let (xf, xx) = match period {
+            Some(p) => (f[ku - p].x, x[ku - p].x.clone()),
+            None => {
+                let xk = m.x();
+                (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(xk))
+            }
+        };
         if k > 0 {
             stopped = stop(x.last().expect("k > 0"), &xx);
         }
-        if k == max_steps || stopped || escapes(&mut m, xf, bail_f64) {
-            escaped = !stopped && (k < max_steps || escapes(&mut m, xf, bail_f64));
+        // (A repeating orbit has not escaped before, so it never does.)
+        if k == max_steps || stopped || period.is_none() && escapes(&mut m, xf, bail_f64) {
+            escaped =
+                !stopped && period.is_none() && (k < max_steps || escapes(&mut m, xf, bail_f64));
             f.push(RefStep {
                 x: xf,
                 stages: [zero_f, zero_f],
@@ -126,6 +147,12 @@ pub fn reference_orbit_until(
         if k % 4096 == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return None;
         }
+        if let Some(p) = period {
+            let (sf, sx) = (f[ku - p].clone(), x[ku - p].clone());
+            f.push(sf);
+            x.push(sx);
+            continue;
+        }
         m.steps(params.kind, 1);
         let mut sf = [zero_f, zero_f];
         let mut sx = [zero_x, zero_x];
@@ -136,12 +163,22 @@ pub fn reference_orbit_until(
         }
         f.push(RefStep { x: xf, stages: sf });
         x.push(RefStep { x: xx, stages: sx });
+        let next = ku + 1;
+        match &saved {
+            Some((s, sv)) if sv.re.0 == m.x().re.0 && sv.im.0 == m.x().im.0 => {
+                period = Some(next - s);
+                cycle = Some((*s, next - s));
+            }
+            _ if next.is_power_of_two() => saved = Some((next, m.x().clone())),
+            _ => {}
+        }
     }
     Some(ReferenceOrbit {
         f64: f,
         fx: x,
         escaped,
         bits,
+        cycle,
     })
 }
 
@@ -237,6 +274,56 @@ mod tests {
         }
         assert_eq!(lengths[1], 0, "just above the bailout escapes at once");
         assert!(lengths[0] > 0 && lengths[2] > 0, "{lengths:?}");
+    }
+
+    #[test]
+    fn an_orbit_that_repeats_exactly_is_copied_bit_for_bit() {
+        // c = i, α = β = ½: attracted to a fixed point, which the orbit reaches at 160 bits
+        // within a few hundred steps; a Mann orbit at a 2-cycle of the real line too.
+        let cases = [
+            (
+                SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap(),
+                (0.0, 1.0),
+            ),
+            (
+                SchemeParams::new(
+                    jungck_core::SchemeKind::Mann,
+                    2,
+                    "0.9".parse().unwrap(),
+                    "1".parse().unwrap(),
+                    "1".parse().unwrap(),
+                )
+                .unwrap(),
+                (-1.1, 0.0),
+            ),
+        ];
+        for (p, (cr, ci)) in cases {
+            let bits = 160;
+            let c = Cx::new(Mpfr::from_f64(cr, &bits), Mpfr::from_f64(ci, &bits));
+            let x0 = Cx::new(Mpfr::zero(&bits), Mpfr::zero(&bits));
+            let o = reference_orbit(&p, &c, &x0, 3000, None, None).unwrap();
+            let (s, period) = o.cycle.expect("the orbit settles on a cycle at 160 bits");
+            assert!(s + period < 1500, "{s} {period}");
+            assert_eq!((o.len(), o.escaped), (3000, false));
+            // Every entry as a plain MPFR loop computes it.
+            let mut m = Machine::<Mpfr>::new(&p, &c, &bits);
+            m.set_x(&x0);
+            for k in 0..=3000 {
+                let xk = m.x();
+                assert_eq!(
+                    o.f64[k].x,
+                    Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()),
+                    "{k}"
+                );
+                assert_eq!(o.fx[k].x, cx_fx(xk), "{k}");
+                if k < 3000 {
+                    m.steps(p.kind, 1);
+                    for i in 0..stages(p.kind) {
+                        assert_eq!(o.fx[k].stages[i], cx_fx(m.stage(i)), "{k}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
