@@ -250,6 +250,32 @@ fn julia_interior_pixels_settle_early_and_still_match_mpfr() {
 }
 
 #[test]
+fn interior_mandelbrot_pixels_settle_only_where_the_tube_is_proven() {
+    // Ishikawa α = β = ½ at c = i: attracted to a fixed point, and so is every c of a 1e-40
+    // disc around it. The tube of the centre's orbit holds for the whole disc, so every pixel
+    // is settled on its first step (this view is all interior: its counts cannot vary; the
+    // point is that they equal MPFR's while no pixel is stepped).
+    let p = params(SchemeKind::Ishikawa, 2, "0.5", "0.5");
+    let s = spec(&p, mandel(), "0+1i", "1e-40", 24, 18, 2000);
+    let truth = render(&s, Engine::Mpfr);
+    assert!(truth.counts.iter().all(|&c| c == s.max_iter));
+    for engine in [Engine::Perturbation, Engine::Bla] {
+        let (got, stats) = render_deep(&s, opts(engine), LIMIT).unwrap();
+        assert_eq!(got.counts, truth.counts, "{}", engine.name());
+        assert_eq!(stats.settled_pixels, 24 * 18, "{}", engine.name());
+        assert_eq!(stats.perturbation_steps, 0, "{}", engine.name());
+    }
+    // The same centre at radius 1: the image reaches outside the component, the disc of `c`
+    // contains escaping parameters, and no tube is proven before the reference's last steps.
+    // Counts vary and still match MPFR.
+    let s = spec(&p, mandel(), "0+1i", "1", 24, 18, 2000);
+    cross_validate("ishikawa a=b=0.5 interior centre r=1", &s, 4);
+    let (_, stats) = render_deep(&s, opts(Engine::Perturbation), LIMIT).unwrap();
+    eprintln!("r=1: {} pixels settled", stats.settled_pixels);
+    assert_eq!(stats.settled_pixels, 0);
+}
+
+#[test]
 fn mann_1e60_rebases_onto_critical_point_references() {
     // Mann's F has critical points away from 0: they get references of their own, computed
     // when the first pixel rebases onto one.

@@ -11,6 +11,7 @@
 //!   approximation of a view's common start).
 //! - [`perturb`]: the same scheme programs run on deltas (perturbation) and on second-order
 //!   coefficients (the BLA tables).
+//! - [`settle`]: proven tubes around non-escaping reference orbits (interior settling).
 //! - [`orbit`]: orbits with escape and convergence detection.
 //! - [`decimal`]: exact decimal and complex literals, the paper's notation.
 //! - [`paper`]: the seed paper's orbit tables as printed.
@@ -29,6 +30,7 @@ pub mod poly;
 pub mod real;
 pub mod scheme;
 pub mod series;
+pub mod settle;
 pub mod xfloat;
 
 pub use complex::Cx;

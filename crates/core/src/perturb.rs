@@ -1342,30 +1342,6 @@ pub fn nucleus_offset(
     None
 }
 
-/// `log2` of the largest amplification of a small perturbation along an orbit from each step
-/// on: `g[m] = log2 max_{l ≥ m} ∏_{i=m}^{l−1} f_i` (0 for the empty product), where
-/// `f_i = |F'(X_i)| + |F''(X_i)|·2^-199 + 2^-300` bounds `|F(X_i + δ) − F(X_i)|/|δ|` for every
-/// `|δ| ≤ 2^-200` (the second-order term included; the third stays below the last term while
-/// `|F'''| < 2^100`). `F'` and `F''` come from `cp`: the one scheme program over nested duals.
-///
-/// With it a Julia pixel whose delta is far below the scale of the orbit can be settled at
-/// once: while `|δ_m|·2^g[m] ≤ 2^-200` every later `|δ_l|` is bounded by it, so the pixel
-/// stays on the (non-escaping) reference to its end. This is what makes interior pixels of
-/// deep Julia views cheap: their deltas contract towards the attracting cycle for ever, and
-/// would otherwise be stepped in `Fx` for all their remaining iterations.
-pub fn suffix_gains(cp: &crate::poly::CriticalPoints, xs: &[Cx<f64>]) -> Vec<f32> {
-    use crate::poly::PolyFn;
-    let mut g = vec![0f32; xs.len()];
-    let mut next = 0f64;
-    for i in (0..xs.len().saturating_sub(1)).rev() {
-        let (d1, d2) = cp.eval(&xs[i]);
-        let f = d1.re.hypot(d1.im) + d2.re.hypot(d2.im) * 2f64.powi(-199) + 2f64.powi(-300);
-        next = (f.log2() + next).max(0.0);
-        g[i] = next as f32;
-    }
-    g
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1799,73 +1775,5 @@ mod tests {
         let top = t.entry(2, 1).expect("16 steps hold 4-step entries");
         assert!(top.x2_max < BlaTable::jump_guard(top.x2_max * 1.01, 1e-10));
         assert!(top.x2_max >= BlaTable::jump_guard(top.x2_max * (1.0 + 1e-12), 1e-10));
-    }
-
-    #[test]
-    fn suffix_gains_bound_the_growth_of_a_small_perturbation() {
-        // Near a repelling fixed point the gain grows; a tiny perturbation at step m never
-        // grows by more than 2^g[m] (checked against two f64 orbits 1e-12 apart).
-        let p = SchemeParams::new(
-            SchemeKind::Ishikawa,
-            2,
-            "0.6".parse().unwrap(),
-            "0.3".parse().unwrap(),
-            "1".parse().unwrap(),
-        )
-        .unwrap();
-        let c = Cx::new(-0.4, 0.6);
-        let mut grew = false;
-        for x0 in [
-            Cx::new(0.3, 0.2),
-            Cx::new(1.375_953_851_7, -0.342_483_795_7),
-        ] {
-            let mut m = crate::scheme::Machine::<f64>::new(&p, &c, &());
-            m.set_x(&x0);
-            let mut xs = vec![*m.x()];
-            for _ in 0..40 {
-                m.steps(p.kind, 1);
-                if m.escaped() {
-                    break;
-                }
-                xs.push(*m.x());
-            }
-            let cp = crate::poly::CriticalPoints::new(&p, &"-0.4+0.6i".parse().unwrap());
-            let g = suffix_gains(&cp, &xs);
-            assert_eq!(g.len(), xs.len());
-            assert_eq!(*g.last().unwrap(), 0.0);
-            grew |= g[0] > 4.0;
-            let h = 1e-12;
-            for start in [0usize, 5, 10] {
-                if start >= xs.len() {
-                    continue;
-                }
-                let mut q = crate::scheme::Machine::<f64>::new(&p, &c, &());
-                q.set_x(&Cx::new(xs[start].re + h, xs[start].im));
-                // (The empty product: the perturbation itself at l = m.)
-                let (mut worst, mut linear) = (1f64, true);
-                for x in &xs[start + 1..] {
-                    q.steps(p.kind, 1);
-                    let e = (q.x().re - x.re).hypot(q.x().im - x.im);
-                    if e > 1e-6 {
-                        linear = false;
-                        break;
-                    }
-                    worst = worst.max(e / h);
-                }
-                let w = worst.log2();
-                assert!(
-                    w <= f64::from(g[start]) + 0.01,
-                    "{start}: {w} vs {}",
-                    g[start]
-                );
-                // Where the perturbation stayed linear to the end, the bound is attained.
-                assert!(
-                    !linear || w >= f64::from(g[start]) - 0.5,
-                    "{start}: {w} vs {}",
-                    g[start]
-                );
-            }
-        }
-        assert!(grew, "the orbit near the repelling fixed point amplifies");
     }
 }

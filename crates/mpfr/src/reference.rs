@@ -121,7 +121,7 @@ pub fn reference_orbit_until(
     for k in 0..=max_steps {
         let ku = k as usize;
         let (xf, xx) = match period {
-            Some(p) => (f[ku - p].x, x[ku - p].x.clone()),
+            Some(p) => (f[ku - p].x, x[ku - p].x),
             None => {
                 let xk = m.x();
                 (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(xk))

@@ -26,11 +26,12 @@ use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::perturb::{
     Bla, BlaSettings, BlaTable, Coefs, DeltaMachine, F64Jump, PeriodDetector, RefStep, Rung,
-    nucleus_offset, quad_step, suffix_gains,
+    nucleus_offset, quad_step,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;
 use jungck_core::scheme::{Machine, Scheme, WithScheme, dispatch, step_degree};
+use jungck_core::settle::settle_radii;
 use jungck_core::{Fx, SchemeParams};
 use jungck_mpfr::reference::{
     ReferenceOrbit, from_fx, reference_orbit, reference_orbit_until, to_fx, view_bits,
@@ -149,7 +150,8 @@ pub struct DeepStats {
     pub bla_jumps: u64,
     /// Pixels that met Pauldelbrot's test and were corrected by a critical-point reference.
     pub corrected_pixels: u64,
-    /// Julia pixels settled as interior once their delta could no longer grow to matter.
+    /// Pixels settled as interior inside a proven tube around their reference (docs/math.md
+    /// §8.3a), without stepping them to max_iter.
     pub settled_pixels: u64,
     /// Pixels recomputed in MPFR (glitches that no reference could correct).
     pub mpfr_pixels: u64,
@@ -194,9 +196,10 @@ struct Reference {
     /// What the vector lanes test at every index (see [`LaneKey`]).
     lane_keys: Vec<LaneKey>,
     start: Cx<f64>,
-    /// Julia images, references that never escape: [`suffix_gains`] along the orbit, so a
-    /// pixel whose delta can no longer grow to matter is settled as interior at once.
-    gains: Vec<f32>,
+    /// References that reach max_iter without escaping: per index, the `|δ|²` below which
+    /// a pixel provably stays in a tube around the orbit to its end ([`settle_radii`]), so it
+    /// is settled as interior at once (empty for other references).
+    settle: Vec<f64>,
     /// `|X_m|²` where `X_m` is more than 1e-100 from the first start and every critical point
     /// (`+∞` elsewhere): what the `Fx` loop's quiet path needs (see `run`).
     quiet_x2: Vec<f64>,
@@ -254,8 +257,10 @@ struct RefMaker {
     bits: u32,
     /// BLA settings when the engine builds tables.
     table: Option<BlaSettings>,
-    /// Julia images: the fixed `c`, for the interior settling gains.
-    julia_c: Option<ComplexDecimal>,
+    /// `c` of the references rounded to `f64`, and the largest `|Δc|` of a pixel from it (0
+    /// for Julia images): the disc the settle tubes hold for.
+    c_f64: Cx<f64>,
+    dc_max: f64,
     /// The first reference's start and the critical points, for the quiet path of `run`.
     points: Vec<Cx<f64>>,
     /// The `κ` of the lanes' critical-point test ([`quiet_r2`]).
@@ -300,12 +305,11 @@ impl RefMaker {
                 quiet: quiet_r2(s.x, crit, self.crit_kappa),
             })
             .collect();
-        let gains = match &self.julia_c {
-            Some(c) if !orbit.escaped => {
-                let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
-                suffix_gains(&CriticalPoints::new(&self.params, c), &xs)
-            }
-            _ => Vec::new(),
+        let settle = if !orbit.escaped && orbit.len() >= self.max_iter as usize {
+            let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
+            settle_radii(&self.params, self.c_f64, self.dc_max, &xs)
+        } else {
+            Vec::new()
         };
         let quiet_x2 = orbit
             .f64
@@ -325,7 +329,7 @@ impl RefMaker {
             .collect();
         Reference {
             quiet_x2,
-            gains,
+            settle,
             lane_keys,
             start: orbit.f64[0].x,
             orbit,
@@ -334,15 +338,11 @@ impl RefMaker {
     }
 }
 
-/// A Julia pixel on a non-escaping reference whose delta provably stays below `2^SETTLE_LOG2`
-/// to the reference's end ([`suffix_gains`] bounds each step's growth for such deltas, the
-/// second-order term included) never leaves it: its count is `max_iter`.
-const SETTLE_LOG2: f64 = -200.0;
+/// Plain steps between two settle tests of a vector lane, where its reference has a tube.
+const SETTLE_RUN: usize = 64;
+
 /// `|X − P|²` beyond which an `Fx` delta (`|δ|² < 1e-240`) cannot bring the pixel near `P`.
 const QUIET_SEP_SQ: f64 = 1e-200;
-
-/// The settle test runs only below this `|δ|²` (one comparison on the common path).
-const SETTLE_CHECK_SQ: f64 = 1e-120;
 
 /// Everything computed once per deep render before the pixels.
 pub struct Prepared {
@@ -515,6 +515,7 @@ impl Prepared {
             dc_max,
             mandelbrot,
         };
+        let ref_c_f64 = ref_c.to_f64();
         let maker = RefMaker {
             params: spec.params.clone(),
             c: ref_c,
@@ -522,7 +523,8 @@ impl Prepared {
             bailout: spec.bailout.clone(),
             bits,
             table: (opts.engine == Engine::Bla).then_some(settings),
-            julia_c: (!mandelbrot).then(|| c_dec.clone()),
+            c_f64: Cx::new(ref_c_f64.0, ref_c_f64.1),
+            dc_max: dc_max.to_f64() * (1.0 + 1e-9),
             points: std::iter::once(main_f_cx)
                 .chain(critical.iter().copied())
                 .collect(),
@@ -791,8 +793,6 @@ trait Num: Coef {
     fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Self>], &'a [Cx<Self>], &'a [Self]);
     /// `|δ|² < r²` of a table entry.
     fn within(nd: Self, r: &Rung) -> bool;
-    /// An upper bound of `log2 self` (`−∞` for zero).
-    fn log2_upper(self) -> f64;
     /// The jump of an [`F64Jump`] (only `f64` deltas take them).
     #[inline(always)]
     fn apply_f64(c: &F64Jump, delta: &mut Cx<Self>, dc: &Cx<Self>) {
@@ -830,10 +830,6 @@ impl Num for f64 {
     fn within(nd: f64, r: &Rung) -> bool {
         nd < r.r2_f64
     }
-    fn log2_upper(self) -> f64 {
-        // (f64's log2 is within an ulp; the margin covers it.)
-        self.log2() + 1e-9
-    }
     #[inline(always)]
     fn apply_f64(c: &F64Jump, delta: &mut Cx<f64>, dc: &Cx<f64>) {
         quad_step(&c.k, delta, dc);
@@ -863,13 +859,6 @@ impl Num for Fx {
     #[inline(always)]
     fn within(nd: Fx, r: &Rung) -> bool {
         nd < r.r2
-    }
-    fn log2_upper(self) -> f64 {
-        if self.is_zero() {
-            f64::NEG_INFINITY
-        } else {
-            f64::from(self.log2_floor()) + 1.0
-        }
     }
 }
 
@@ -1144,11 +1133,10 @@ fn run<'a, S: Scheme, R: Num>(
     let mut rf = p.reference(j);
     let mut orbit = R::steps(&rf.orbit);
     let mut table = rf.table.as_ref().filter(|_| use_bla);
-    let mut gains = &rf.gains[..];
+    let mut settle = &rf.settle[..];
     let mut quiet_x2 = &rf.quiet_x2[..];
     let quiet_bail = bail_sq * (1.0 - 1e-9);
     let quiet_nd = R::from_f64(1e-240, &());
-    let settle_check = R::from_f64(SETTLE_CHECK_SQ, &());
     let jump_guard = BlaTable::jump_guard(bail_sq, p.opts.bla_epsilon);
     let (mut x, mut d) = (Cx::<R>::zero(&()), Cx::<R>::zero(&()));
     let (mut nx, mut nd, mut t) = (R::zero(&()), R::zero(&()), R::zero(&()));
@@ -1171,10 +1159,9 @@ fn run<'a, S: Scheme, R: Num>(
                 break Exit::Escaped(k, x.to_f64());
             }
         }
-        if !gains.is_empty()
-            && nd < settle_check
+        if !settle.is_empty()
             && m + ((max_iter - k) as usize) < orbit.len()
-            && (0.5 * nd.log2_upper() + f64::from(gains[m])) < SETTLE_LOG2
+            && nd < R::from_f64(settle[m], &())
         {
             px.settled = true;
             break Exit::MaxIter;
@@ -1247,7 +1234,7 @@ fn run<'a, S: Scheme, R: Num>(
                 rf = r;
                 orbit = R::steps(&rf.orbit);
                 table = rf.table.as_ref().filter(|_| use_bla);
-                gains = &rf.gains[..];
+                settle = &rf.settle[..];
                 quiet_x2 = &rf.quiet_x2[..];
                 dm.delta().norm_sqr_into(&mut nd);
                 rebased = true;
@@ -1812,8 +1799,16 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     // reference's end) where scalar code would choose it; a pixel that a critical point
     // would take goes to scalar code.
     let mut wraps = 0u64;
-    // The steps before the first lane reaches its limit.
-    let shortest = |left: &[usize; 8]| (0..lanes).map(|i| left[i]).min().unwrap_or(0);
+    // Lanes are tested against their reference's settle tube where a run ends, so with a
+    // main reference that has one (interior-centred views, Julia views) runs are kept short.
+    let main_settle = &p.reference(0).settle;
+    let run_cap = if main_settle.is_empty() {
+        usize::MAX
+    } else {
+        SETTLE_RUN
+    };
+    // The steps before the first lane reaches its limit (or the settle test is due).
+    let shortest = |left: &[usize; 8]| (0..lanes).map(|i| left[i]).min().unwrap_or(0).min(run_cap);
     // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
     // iterations left, and whether it wraps at the reference's end.
     let limit = |len: usize, m: usize, iters: usize| -> (usize, bool) {
@@ -2109,6 +2104,12 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             px.bla_jumps += u64::from(jumps[i]);
             left[i] -= done;
             if left[i] == 0 {
+                pending |= 1 << i;
+            }
+            // Inside the tube: scalar code settles the pixel (it makes the same test).
+            let tube = &p.reference(px.j).settle;
+            let di = Cx::new(delta.re.lane(i), delta.im.lane(i));
+            if !tube.is_empty() && norm(&di) < tube[ms[i]] {
                 pending |= 1 << i;
             }
         }
