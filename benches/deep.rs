@@ -1,7 +1,7 @@
 //! The deep engines, in one run so that the ratios are the figures to quote:
 //!
-//! - `deep_vs_mpfr`: perturbation against direct per-pixel MPFR on the same 1e-40 view (goal
-//!   ≥ 300×);
+//! - `deep_vs_mpfr`: perturbation against direct per-pixel MPFR on the same 1e-40 views (goal
+//!   ≥ 300×): one all interior, one on the boundary;
 //! - `bla_vs_perturbation`: BLA against plain perturbation on a view with ≥ 100 000 iterations
 //!   (the `4e533` benchmark location, 32×18, kernels only: the shared reference and the table
 //!   are built once; goal ≥ 10×);
@@ -66,10 +66,22 @@ const LOC_4E533: (&str, &str) = (
 fn deep_vs_mpfr(c: &mut Criterion) {
     let mut g = c.benchmark_group("deep_vs_mpfr");
     g.sample_size(10).measurement_time(Duration::from_secs(8));
-    let s = spec(SchemeKind::Ishikawa, "0+1i", "1e-40", 32, 24, 2000);
-    for e in [Engine::Perturbation, Engine::Mpfr] {
-        g.throughput(Throughput::Elements(run(&s, e)));
-        g.bench_function(e.name(), |b| b.iter(|| run(&s, e)));
+    // `interior`: every pixel is inside the component of c = i, and perturbation settles
+    // each on its first step (docs/math.md §8.3a): the reference and its tube are the cost.
+    // `boundary`: a point of the boundary on the imaginary axis (bisection in MPFR, counts
+    // 294..2000, 33 distinct): the pixels are stepped, so this is the ratio per step.
+    for (view, center) in [
+        ("interior", "0+1i"),
+        (
+            "boundary",
+            "0+2.55097200171445327730006759123830226942198704i",
+        ),
+    ] {
+        let s = spec(SchemeKind::Ishikawa, center, "1e-40", 32, 24, 2000);
+        for e in [Engine::Perturbation, Engine::Mpfr] {
+            g.throughput(Throughput::Elements(run(&s, e).max(1)));
+            g.bench_function(format!("{view}/{}", e.name()), |b| b.iter(|| run(&s, e)));
+        }
     }
     g.finish();
 }

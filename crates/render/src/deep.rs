@@ -307,7 +307,15 @@ impl RefMaker {
             .collect();
         let settle = if !orbit.escaped && orbit.len() >= self.max_iter as usize {
             let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
-            settle_radii(&self.params, self.c_f64, self.dc_max, &xs)
+            let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs);
+            // A tube only in the last steps (a reference on a repelling cycle, a disc of `c`
+            // with escaping parameters) would only shorten the lanes' runs.
+            let early = tube.len().saturating_sub(SETTLE_RUN);
+            if tube[..early].iter().any(|&v| v > 0.0) {
+                tube
+            } else {
+                Vec::new()
+            }
         } else {
             Vec::new()
         };
