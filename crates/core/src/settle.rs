@@ -3,14 +3,15 @@
 //! the reference's end, so it cannot escape before max_iter. The deep engines give such a
 //! pixel its count (max_iter) at once instead of stepping it there.
 //!
-//! The bound comes from complex **ball arithmetic** run on the scheme's own register program
-//! (`docs/math.md` §8.3a): a ball `D(X̃_m, t)` and the disc of `c` go through one step, and the
-//! image ball, which contains `F(x, c)` exactly for every `x`, `c` in them (the rounding of
-//! `f64` and of the weights included), bounds `|x_{m+1} − X̃_{m+1}|` by `φ_m(t)`. The computed
-//! radius is a polynomial in `t` with non-negative coefficients, hence convex, so on
-//! `[0, cap]` it lies below its chord: `φ_m(t) ≤ φ_m(0) + a_m t`. The tube then follows
-//! backwards from the end: `u_L = cap_L`, `u_m = min(cap_m, (u_{m+1} − φ_m(0))/a_m)` (0 when
-//! that is not positive), where `cap_m ≤ cap` keeps the tube inside the escape radius.
+//! The bound comes from the scheme's own register program run on first-order **Taylor models**
+//! with a remainder ([`ModelMachine`], `docs/math.md` §8.3a): the disc `D(X̃_m, t)` and the
+//! disc of `c` go through one step, and the model, which contains `F(x, c)` exactly for every
+//! `x`, `c` in them (the rounding of `f64` and of the weights included), bounds
+//! `|x_{m+1} − X̃_{m+1}|` by `φ_m(t)`. The computed bound is a polynomial in `t` with
+//! non-negative coefficients, hence convex, so on `[0, cap]` it lies below its chord:
+//! `φ_m(t) ≤ φ_m(0) + a_m t`. The tube then follows backwards from the end: `u_L = cap_L`,
+//! `u_m = min(cap_m, (u_{m+1} − φ_m(0))/a_m)` (0 when that is not positive), where
+//! `cap_m ≤ cap` keeps the tube inside the escape radius.
 
 use crate::complex::{Cx, Scratch};
 use crate::escape::escape_radius_without_c;
@@ -250,14 +251,14 @@ pub fn settle_radii(params: &SchemeParams, c: Cx<f64>, dc: f64, xs: &[Cx<f64>]) 
         type Output = Vec<(f64, f64)>;
         /// `(φ_m(0), a_m)` per step.
         fn run<S: Scheme>(mut self) -> Vec<(f64, f64)> {
-            let (bm, cap) = (&mut self.machine, self.cap);
+            let (mm, cap) = (&mut self.machine, self.cap);
             self.xs
                 .windows(2)
                 .map(|w| {
-                    let at0 = bm.step::<S>(w[0], 0.0);
-                    let b = bm.reach(&at0, &w[1]);
-                    let at_cap = bm.step::<S>(w[0], cap);
-                    let a = up((bm.reach(&at_cap, &w[1]) - b) / cap);
+                    let at0 = mm.step::<S>(w[0], 0.0);
+                    let b = mm.reach(&at0, &w[1]);
+                    let at_cap = mm.step::<S>(w[0], cap);
+                    let a = up((mm.reach(&at_cap, &w[1]) - b) / cap);
                     (b, a)
                 })
                 .collect()
@@ -330,7 +331,7 @@ mod tests {
     }
 
     /// One step of the model machine from `D(x, t)`: the centre and the largest deviation.
-    fn ball_step(p: &SchemeParams, x: Cx<f64>, t: f64, c: Cx<f64>, dc: f64) -> (Cx<f64>, f64) {
+    fn model_step(p: &SchemeParams, x: Cx<f64>, t: f64, c: Cx<f64>, dc: f64) -> (Cx<f64>, f64) {
         struct One<'a>(&'a mut ModelMachine, Cx<f64>, f64);
         impl WithScheme for One<'_> {
             type Output = (Cx<f64>, f64);
@@ -355,12 +356,12 @@ mod tests {
     }
 
     #[test]
-    fn ball_centres_take_the_value_machines_operations() {
+    fn model_centres_take_the_value_machines_operations() {
         for kind in SchemeKind::ALL {
             for n in [2, 3, 5] {
                 let p = params(kind, n);
                 let (x, c) = (Cx::new(0.31, -0.27), Cx::new(-0.4, 0.45));
-                let (m, r) = ball_step(&p, x, 0.0, c, 0.0);
+                let (m, r) = model_step(&p, x, 0.0, c, 0.0);
                 assert_eq!(m, step(&p, x, c), "{kind:?} n={n}");
                 // A point still has the roundings of a step.
                 assert!(r > 0.0 && r < 1e-14, "{kind:?} n={n}: {r}");
@@ -369,12 +370,12 @@ mod tests {
     }
 
     #[test]
-    fn every_image_of_the_ball_lies_inside_the_image_ball() {
+    fn every_image_of_the_disc_lies_inside_the_model_bound() {
         for kind in SchemeKind::ALL {
             for n in [2, 3, 4] {
                 let p = params(kind, n);
                 let (x, c, t, dc) = (Cx::new(0.3, -0.2), Cx::new(-0.5, 0.3), 1e-3, 2e-4);
-                let (m, r) = ball_step(&p, x, t, c, dc);
+                let (m, r) = model_step(&p, x, t, c, dc);
                 let mut widest = 0f64;
                 for i in 0..64 {
                     for j in 0..8 {
