@@ -31,14 +31,14 @@ pub struct RefStep<R> {
 /// The weights of a scheme in `R`, and the Jungck map's `s` and `1/s` when it is not the
 /// identity (its `t` cancels in every difference).
 #[derive(Clone, Debug)]
-struct Weights<R: Real> {
-    w: [R; 3],
-    wc: [R; 3],
-    s: Option<(Cx<R>, Cx<R>)>,
+pub(crate) struct Weights<R: Real> {
+    pub(crate) w: [R; 3],
+    pub(crate) wc: [R; 3],
+    pub(crate) s: Option<(Cx<R>, Cx<R>)>,
 }
 
 impl<R: Real> Weights<R> {
-    fn new(p: &SchemeParams, ctx: &R::Ctx) -> Self {
+    pub(crate) fn new(p: &SchemeParams, ctx: &R::Ctx) -> Self {
         let one = R::one(ctx);
         let w = [&p.alpha, &p.beta, &p.gamma].map(|d| R::from_decimal(d, ctx));
         let wc = w.clone().map(|x| {

@@ -15,8 +15,8 @@
 
 use crate::complex::{Cx, Scratch};
 use crate::escape::escape_radius_without_c;
-use crate::params::{SchemeKind, SchemeParams};
-use crate::real::Real;
+use crate::params::SchemeParams;
+use crate::perturb::Weights;
 use crate::scheme::{Ops, Reg, Scheme, W, WithScheme, dispatch};
 
 /// Unit roundoff of `f64`.
@@ -81,15 +81,9 @@ struct ModelMachine {
 
 impl ModelMachine {
     fn new(params: &SchemeParams, c: Cx<f64>, dc: f64) -> Self {
-        let w = [&params.alpha, &params.beta, &params.gamma].map(|d| f64::from_decimal(d, &()));
-        let wc = w.map(|x| 1.0 - x);
-        let jungck =
-            (params.kind == SchemeKind::JungckIshikawa && !params.s_is_identity()).then(|| {
-                let s = Cx::<f64>::from_decimal(&params.s, &());
-                let mut inv = s;
-                inv.recip_assign(&mut Scratch::new(&()));
-                [s, Cx::<f64>::from_decimal(&params.t, &()), inv]
-            });
+        // The weights and Jungck's `s`, `1/s` exactly as the delta machines round them.
+        let Weights { w, wc, s } = Weights::<f64>::new(params, &());
+        let jungck = s.map(|(s, inv)| [s, Cx::<f64>::from_decimal(&params.t, &()), inv]);
         let n = params.n;
         let mut binom = vec![1.0f64; n as usize + 1];
         for j in 1..=n as usize {
@@ -310,6 +304,7 @@ pub fn settle_radii(params: &SchemeParams, c: Cx<f64>, dc: f64, xs: &[Cx<f64>]) 
 mod tests {
     use super::*;
     use crate::decimal::Decimal;
+    use crate::params::SchemeKind;
     use crate::scheme::Machine;
 
     fn params(kind: SchemeKind, n: u32) -> SchemeParams {

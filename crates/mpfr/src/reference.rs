@@ -116,10 +116,10 @@ pub fn reference_orbit_until(
     // attracted to a cycle (interior-centred views) reach this once they have converged to the
     // working precision, and the MPFR cost of the remaining steps to max_iter is saved.
     let mut saved: Option<(usize, Cx<Mpfr>)> = None;
-    let mut period: Option<usize> = None;
-    let mut cycle = None;
+    let mut cycle: Option<(usize, usize)> = None;
     for k in 0..=max_steps {
         let ku = k as usize;
+        let period = cycle.map(|(_, p)| p);
         let (xf, xx) = match period {
             Some(p) => (f[ku - p].x, x[ku - p].x),
             None => {
@@ -166,7 +166,6 @@ pub fn reference_orbit_until(
         let next = ku + 1;
         match &saved {
             Some((s, sv)) if sv.re.0 == m.x().re.0 && sv.im.0 == m.x().im.0 => {
-                period = Some(next - s);
                 cycle = Some((*s, next - s));
             }
             _ if next.is_power_of_two() => saved = Some((next, m.x().clone())),
