@@ -403,6 +403,60 @@ fn impossible_requests_are_refused_with_the_number() {
     assert!(prep.bits() < 300, "{}", prep.bits());
 }
 
+/// The memory limit refuses what the orbits cannot fit, before computing them; a BLA table
+/// that does not fit is left out (that reference's pixels take plain perturbation steps: the
+/// counts of the perturbation engine, exactly), and a reference far shorter than max_iter (a
+/// nucleus of one period) gets its table however large max_iter is.
+#[test]
+fn tables_fit_the_memory_left_by_the_orbits() {
+    // A Julia view's reference, at a repelling fixed point, is max_iter long, and so are
+    // its three critical points' (~0.75 MB each as orbits, ~5 MB with a table).
+    let s = repelling_julia_view("1e-30", 4000);
+    let plain = DeepOptions {
+        series: false,
+        ..opts(Engine::Bla)
+    };
+    let small = 4 << 20;
+    let (skipped, st) = render_deep(&s, plain, small).unwrap();
+    assert_eq!(st.reference_steps[0], 4000);
+    assert!(st.tables_skipped >= 1);
+    assert!(st.skipped_table_mib >= 3, "{}", st.skipped_table_mib);
+    assert_eq!((st.bla_jumps, st.bla_steps), (0, 0));
+    let pert = DeepOptions {
+        series: false,
+        ..opts(Engine::Perturbation)
+    };
+    let (reference, _) = render_deep(&s, pert, LIMIT).unwrap();
+    assert!(distinct(&reference) >= 4, "the view must have structure");
+    assert_eq!(skipped.counts, reference.counts);
+    let (_, full) = render_deep(&s, plain, LIMIT).unwrap();
+    assert_eq!(full.tables_skipped, 0);
+    assert!(full.bla_jumps > 0);
+    match Prepared::new(&s, plain, 512 << 10, None) {
+        Err(e @ DeepError::TooLarge { .. }) => {
+            assert!(e.to_string().contains("orbits"), "{e}")
+        }
+        other => panic!("{:?}", other.err()),
+    }
+    let p = params(SchemeKind::Picard, 2, "1", "1");
+    // The 1e14 benchmark view at max_iter 2 000 000: a table of max_iter steps would need
+    // about 2.4 GB, the nucleus's one period (252 steps) needs 0.3 MB.
+    let s = spec(
+        &p,
+        mandel(),
+        "-1.759817130804847813610825010561798238244-0.01259331079974986538374663184326485845034i",
+        "2e-14",
+        16,
+        9,
+        2_000_000,
+    );
+    let (counts, st) = render_deep(&s, opts(Engine::Bla), 1 << 30).unwrap();
+    assert_eq!(st.reference_steps, vec![252]);
+    assert_eq!(st.tables_skipped, 0);
+    assert!(st.bla_jumps > 0);
+    assert!(distinct(&counts) >= 4);
+}
+
 /// `--check-mpfr`'s sampled check reports exactly the sampled pixels where a full direct MPFR
 /// render differs: none for MPFR's own counts, and every pixel that was changed on purpose.
 #[test]

@@ -529,6 +529,10 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         }
     };
     let ref_secs = start.elapsed().as_secs_f64();
+    let skipped_early = deep.as_ref().map_or(0, |p| p.stats().tables_skipped);
+    if let Some(p) = &deep {
+        warn_skipped_tables(p.stats(), 0, limit);
+    }
     let total = partial.done.len();
     let bar = std::sync::OnceLock::<indicatif::ProgressBar>::new();
     let last_cp = std::sync::Mutex::new(std::time::Instant::now());
@@ -581,6 +585,9 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     }
     jungck_render::write_bytes_atomic(out, &png)?;
     let _ = std::fs::remove_file(&cp);
+    if let Some(p) = &deep {
+        warn_skipped_tables(p.stats(), skipped_early, limit);
+    }
     if run.verbose {
         let (secs, write_secs) = (render_secs, start.elapsed().as_secs_f64() - render_secs);
         let kernel = match &deep {
@@ -623,6 +630,22 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         check_mpfr(job, run, &counts, n, limit)?;
     }
     Ok(())
+}
+
+/// Says so when references beyond the first `already` reported ran without a BLA table
+/// (it did not fit in the memory limit): the render is right but slower than it could be.
+fn warn_skipped_tables(st: &jungck_render::DeepStats, already: u32, limit: u64) {
+    if st.tables_skipped > already {
+        eprintln!(
+            "warning: {} reference(s) run without a BLA table: the largest needs {} MiB, more \
+             than the memory limit ({} MiB) leaves beside the orbits. Their pixels take plain \
+             perturbation steps (slower; counts as with --engine perturbation); raise \
+             --max-memory to use BLA",
+            st.tables_skipped - already,
+            st.skipped_table_mib,
+            limit >> 20
+        );
+    }
 }
 
 /// Disagreeing pixels `--check-mpfr` lists one by one.

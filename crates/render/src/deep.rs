@@ -38,7 +38,7 @@ use jungck_mpfr::reference::{
 };
 use jungck_mpfr::{MAX_PRECISION, Mpfr};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 /// Which engine renders the pixels.
@@ -157,6 +157,10 @@ pub struct DeepStats {
     pub mpfr_pixels: u64,
     /// Iterations of the common start that every pixel skipped (series approximation).
     pub series_steps: u32,
+    /// References that run without a BLA table because it did not fit in the memory limit
+    /// (plain perturbation there), and the largest such table in MiB.
+    pub tables_skipped: u32,
+    pub skipped_table_mib: u64,
 }
 
 /// Why a deep render was refused.
@@ -175,9 +179,8 @@ pub enum DeepError {
     )]
     PrecisionTooHigh { need: u64 },
     #[error(
-        "the reference orbits and tables need about {need_mib} MiB ({refs} orbits of up to \
-         {steps} steps), more than the limit of {limit_mib} MiB: lower --max-iter or raise \
-         --max-memory"
+        "the reference orbits need about {need_mib} MiB ({refs} orbits of up to {steps} \
+         steps), more than the limit of {limit_mib} MiB: lower --max-iter or raise --max-memory"
     )]
     TooLarge {
         need_mib: u64,
@@ -203,6 +206,47 @@ struct Reference {
     /// `|X_m|²` where `X_m` is more than 1e-100 from the first start and every critical point
     /// (`+∞` elsewhere): what the `Fx` loop's quiet path needs (see `run`).
     quiet_x2: Vec<f64>,
+}
+
+impl Reference {
+    /// Bytes a reference of `steps` steps takes without its BLA table: the orbit in both
+    /// roundings and the per-index data of [`RefMaker::finish`] (lane keys, the quiet path's
+    /// `|X|²`, the settle tube and the `x` values it is computed from).
+    fn bytes_for(steps: u64) -> u64 {
+        let per_index = size_of::<LaneKey>() + 2 * size_of::<f64>() + size_of::<Cx<f64>>();
+        ReferenceOrbit::bytes_for(steps) + (steps + 1) * per_index as u64
+    }
+}
+
+/// Bytes left for BLA tables under the render's memory limit, once the orbits are counted.
+/// A reference whose table does not fit runs without one: plain perturbation steps against
+/// the same orbit, so the counts are those of `--engine perturbation` there, only slower.
+/// The render reports it ([`DeepStats::tables_skipped`]) rather than refusing a view whose
+/// references turn out far shorter than max_iter (a nucleus of one period, an escaping
+/// centre), which the refusal before the orbits are known would have to assume.
+#[derive(Debug, Default)]
+struct TableBudget {
+    left: AtomicU64,
+    skipped: AtomicU32,
+    /// The largest table that did not fit, in bytes.
+    largest_skipped: AtomicU64,
+}
+
+impl TableBudget {
+    /// Takes `bytes` from the budget if they are there.
+    fn take(&self, bytes: u64) -> bool {
+        let ok = self
+            .left
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |l| {
+                l.checked_sub(bytes)
+            })
+            .is_ok();
+        if !ok {
+            self.skipped.fetch_add(1, Ordering::Relaxed);
+            self.largest_skipped.fetch_max(bytes, Ordering::Relaxed);
+        }
+        ok
+    }
 }
 
 /// The per-index bounds the vector lanes test every step, in one 16-byte load.
@@ -265,6 +309,8 @@ struct RefMaker {
     points: Vec<Cx<f64>>,
     /// The `κ` of the lanes' critical-point test ([`quiet_r2`]).
     crit_kappa: f64,
+    /// What the tables may take.
+    budget: TableBudget,
 }
 
 impl RefMaker {
@@ -288,6 +334,7 @@ impl RefMaker {
         let table = self
             .table
             .as_ref()
+            .filter(|_| self.budget.take(BlaTable::bytes_for(orbit.len() as u64)))
             .map(|set| BlaTable::build(&self.params, &orbit.fx, set));
         let j = VECTOR_JUMP_LEVEL;
         let crit = &self.points[1..];
@@ -438,24 +485,28 @@ impl Prepared {
         } else {
             1
         };
+        // Orbits are computed before their length is known, so each is counted at max_iter;
+        // their BLA tables, ~6x an orbit's bytes per step, are built from what is left once a
+        // reference's length is known (`TableBudget`): a reference of one period needs a
+        // table of one period, whatever max_iter is.
         let steps = u64::from(spec.max_iter);
-        let per_ref = ReferenceOrbit::bytes_for(steps)
-            + if opts.engine == Engine::Bla {
-                BlaTable::bytes_for(steps)
-            } else {
-                0
-            };
         let image =
             u64::from(spec.view.width) * u64::from(spec.view.height) * crate::view::BYTES_PER_PIXEL;
-        let total = per_ref * n_refs as u64 + image;
-        if total > memory_limit {
-            return Err(DeepError::TooLarge {
-                need_mib: total >> 20,
-                limit_mib: memory_limit >> 20,
-                refs: n_refs,
-                steps: spec.max_iter,
-            });
-        }
+        // `extra`: orbit bytes beside the references' (a Mandelbrot centre's orbit while the
+        // nucleus's is computed).
+        let fits = |extra: u64| {
+            let total = Reference::bytes_for(steps) * n_refs as u64 + extra + image;
+            if total > memory_limit {
+                return Err(DeepError::TooLarge {
+                    need_mib: total >> 20,
+                    limit_mib: memory_limit >> 20,
+                    refs: n_refs + usize::from(extra > 0),
+                    steps: spec.max_iter,
+                });
+            }
+            Ok(())
+        };
+        fits(0)?;
 
         // The largest |Δc| of the image about the view's centre: half its diagonal plus a pixel.
         let (w, h) = (f64::from(spec.view.width), f64::from(spec.view.height));
@@ -492,6 +543,10 @@ impl Prepared {
                 cn.add_assign(&Cx::new(from_fx(u.re, bits), from_fx(u.im, bits)));
                 Some((cn, u, period))
             });
+            // The centre's orbit stays while the one that replaces it is computed.
+            if period.is_some() {
+                fits(Reference::bytes_for(centre.len() as u64))?;
+            }
             if let Some((cn, u, period)) = found {
                 // One period is the whole reference: at its end `X_p ≈ z0`, the start, and
                 // every pixel rebases there (any orbit at the same `c` is a valid reference), so
@@ -541,7 +596,18 @@ impl Prepared {
             } else {
                 opts.glitch_tolerance * opts.glitch_tolerance
             },
+            budget: TableBudget::default(),
         };
+        // The main orbit at its real length; the critical points' ones (built when a pixel
+        // first needs one) still at max_iter.
+        let orbits = main
+            .as_ref()
+            .map_or(0, |o| Reference::bytes_for(o.len() as u64))
+            + Reference::bytes_for(steps) * (n_refs.saturating_sub(1)) as u64;
+        maker.budget.left.store(
+            memory_limit.saturating_sub(image + orbits),
+            Ordering::Relaxed,
+        );
         // The main reference now; one per critical point of F when a pixel first rebases onto
         // it (interior views and most Picard ones never do).
         let mut refs: Vec<OnceLock<Reference>> = Vec::new();
@@ -586,6 +652,8 @@ impl Prepared {
             bits,
             nucleus_period: nucleus,
             series_steps: common.as_ref().map_or(0, |c| c.k),
+            tables_skipped: maker.budget.skipped.load(Ordering::Relaxed),
+            skipped_table_mib: maker.budget.largest_skipped.load(Ordering::Relaxed) >> 20,
             ..DeepStats::default()
         };
         Ok(Prepared {
@@ -682,6 +750,8 @@ impl Prepared {
         s.bla_jumps += totals.bla_jumps.load(Ordering::Relaxed);
         s.corrected_pixels += totals.corrected.load(Ordering::Relaxed);
         s.settled_pixels += totals.settled.load(Ordering::Relaxed);
+        s.tables_skipped = self.maker.budget.skipped.load(Ordering::Relaxed);
+        s.skipped_table_mib = self.maker.budget.largest_skipped.load(Ordering::Relaxed) >> 20;
         s.mpfr_pixels += totals.mpfr.load(Ordering::Relaxed);
         s.reference_steps = self
             .refs
