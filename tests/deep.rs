@@ -409,18 +409,28 @@ fn impossible_requests_are_refused_with_the_number() {
 /// nucleus of one period) gets its table however large max_iter is.
 #[test]
 fn tables_fit_the_memory_left_by_the_orbits() {
-    // A Julia view's reference, at a repelling fixed point, is max_iter long, and so are
-    // its three critical points' (~0.75 MB each as orbits, ~5 MB with a table).
-    let s = repelling_julia_view("1e-30", 4000);
+    // A Julia view's reference: from the repelling fixed point the orbit falls onto an
+    // attracting cycle and ends where it repeats exactly (257 steps; the critical points'
+    // orbits too). Its four orbits are counted at max_iter (~190 kB each) before they are
+    // computed; at the smallest limit that admits them (to 8 KiB) no table fits beside them.
+    let s = repelling_julia_view("1e-30", 1000);
     let plain = DeepOptions {
         series: false,
         ..opts(Engine::Bla)
     };
-    let small = 4 << 20;
+    let small = (64..)
+        .map(|k| k << 13)
+        .find(|&l| Prepared::new(&s, plain, l, None).is_ok())
+        .unwrap();
+    match Prepared::new(&s, plain, small - (8 << 10), None) {
+        Err(e @ DeepError::TooLarge { .. }) => {
+            assert!(e.to_string().contains("orbits"), "{e}")
+        }
+        other => panic!("{:?}", other.err()),
+    }
     let (skipped, st) = render_deep(&s, plain, small).unwrap();
-    assert_eq!(st.reference_steps[0], 4000);
-    assert!(st.tables_skipped >= 1);
-    assert!(st.skipped_table_mib >= 3, "{}", st.skipped_table_mib);
+    assert!(st.reference_steps[0] < 1000, "{:?}", st.reference_steps);
+    assert_eq!(st.tables_skipped as usize, st.reference_steps.len());
     assert_eq!((st.bla_jumps, st.bla_steps), (0, 0));
     let pert = DeepOptions {
         series: false,
@@ -432,12 +442,6 @@ fn tables_fit_the_memory_left_by_the_orbits() {
     let (_, full) = render_deep(&s, plain, LIMIT).unwrap();
     assert_eq!(full.tables_skipped, 0);
     assert!(full.bla_jumps > 0);
-    match Prepared::new(&s, plain, 512 << 10, None) {
-        Err(e @ DeepError::TooLarge { .. }) => {
-            assert!(e.to_string().contains("orbits"), "{e}")
-        }
-        other => panic!("{:?}", other.err()),
-    }
     let p = params(SchemeKind::Picard, 2, "1", "1");
     // The 1e14 benchmark view at max_iter 2 000 000: a table of max_iter steps would need
     // about 2.4 GB, the nucleus's one period (252 steps) needs 0.3 MB.

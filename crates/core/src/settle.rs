@@ -235,7 +235,19 @@ impl Ops for ModelMachine {
 /// the tube before step `L`, hence cannot escape before it; 0 where no tube is proven. (The
 /// pixel loops' `X_m` may be the `Fx` copy or the exact value instead of `X̃_m`: that rounding
 /// is taken off the radius.)
-pub fn settle_radii(params: &SchemeParams, c: Cx<f64>, dc: f64, xs: &[Cx<f64>]) -> Vec<f64> {
+///
+/// With `cycle = Some(s)` the orbit repeats (`X̃_L = X̃_s`, the pixel then goes on from index
+/// `s` with the same delta) and the tube holds for ever: its radius at `L` is at most its
+/// radius at `s`, so a pixel inside it at `L` is inside it at `s`. It is found by lowering
+/// the end radius to the one the backward pass gives at `s` until that is no smaller (a few
+/// rounds for an attracting cycle; none found, no tube).
+pub fn settle_radii(
+    params: &SchemeParams,
+    c: Cx<f64>,
+    dc: f64,
+    xs: &[Cx<f64>],
+    cycle: Option<usize>,
+) -> Vec<f64> {
     struct Tube<'a> {
         machine: ModelMachine,
         xs: &'a [Cx<f64>],
@@ -273,21 +285,45 @@ pub fn settle_radii(params: &SchemeParams, c: Cx<f64>, dc: f64, xs: &[Cx<f64>]) 
             cap: widest,
         },
     );
-    let mut u = vec![0.0; xs.len()];
-    let mut next = cap(last);
-    u[xs.len() - 1] = next;
-    for (i, &(b, a)) in steps.iter().enumerate().rev() {
-        next = if b.is_finite() && a.is_finite() && next > b {
-            let reach = if a > 0.0 {
-                (next - b) / a
+    // The tube backwards from radius `end` at the last index.
+    let pass = |end: f64| {
+        let mut u = vec![0.0; xs.len()];
+        let mut next = end;
+        u[xs.len() - 1] = next;
+        for (i, &(b, a)) in steps.iter().enumerate().rev() {
+            next = if b.is_finite() && a.is_finite() && next > b {
+                let reach = if a > 0.0 {
+                    (next - b) / a
+                } else {
+                    f64::INFINITY
+                };
+                cap(&xs[i]).min(reach * (1.0 - 16.0 * EPS))
             } else {
-                f64::INFINITY
+                0.0
             };
-            cap(&xs[i]).min(reach * (1.0 - 16.0 * EPS))
-        } else {
-            0.0
-        };
-        u[i] = next;
+            u[i] = next;
+        }
+        u
+    };
+    let mut u = pass(cap(last));
+    if let Some(s) = cycle {
+        const ROUNDS: usize = 16;
+        let mut end = cap(last);
+        let mut closed = false;
+        for _ in 0..ROUNDS {
+            if u[s] >= end {
+                closed = true;
+                break;
+            }
+            end = u[s];
+            if end <= 0.0 {
+                break;
+            }
+            u = pass(end);
+        }
+        if !closed {
+            return vec![0.0; xs.len()];
+        }
     }
     // The pixel's true distance to X̃_m is at most twice its computed |δ| plus the rounding of
     // X̃_m itself (4·EPS·|X̃_m|, and an underflowed part far below any tube).
@@ -396,7 +432,7 @@ mod tests {
         let p = SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap();
         let (c, dc, len) = (Cx::new(0.0, 1.0), 1e-9, 300);
         let xs = orbit(&p, c, len);
-        let v = settle_radii(&p, c, dc, &xs);
+        let v = settle_radii(&p, c, dc, &xs, None);
         assert_eq!(v.len(), xs.len());
         assert!(v.iter().all(|&v| v > 1e-16), "{:?}", &v[..5]);
         // Orbits started on the tube's edge (as the pixel loops would test it: |δ|² < v)
@@ -418,17 +454,75 @@ mod tests {
     }
 
     #[test]
+    fn a_tube_around_a_cycle_holds_for_ever() {
+        // Orbits that repeat exactly in f64 (as the MPFR reference does at its precision):
+        // Ishikawa at c = i (a fixed point), Picard at c = −1 (the 2-cycle 0, −1) and
+        // Mann α = 0.9 at c = −1.1 (a 2-cycle).
+        let mann = SchemeParams::new(
+            SchemeKind::Mann,
+            2,
+            "0.9".parse().unwrap(),
+            "1".parse().unwrap(),
+            "1".parse().unwrap(),
+        )
+        .unwrap();
+        let cases = [
+            (
+                SchemeParams::jungck_ishikawa(2, "0.5", "0.5").unwrap(),
+                Cx::new(0.0, 1.0),
+            ),
+            (params(SchemeKind::Picard, 2), Cx::new(-1.0, 0.0)),
+            (mann, Cx::new(-1.1, 0.0)),
+        ];
+        for (p, c) in cases {
+            let xs = orbit(&p, c, 4000);
+            // Brent: the first exact return to a saved X_s (s a power of two).
+            let (s, end) = (1..xs.len())
+                .find_map(|k| {
+                    let s = 1 << (usize::BITS - 1 - k.leading_zeros());
+                    (s < k && xs[k] == xs[s]).then_some((s, k))
+                })
+                .expect("the f64 orbit repeats");
+            let xs = &xs[..=end];
+            let dc = 1e-9;
+            let v = settle_radii(&p, c, dc, xs, Some(s));
+            assert!(v.iter().all(|&v| v > 1e-16), "{c:?}: {:?}", &v[..4]);
+            assert!(v[end] <= v[s] * (1.0 + 1e-12));
+            // Orbits from the tube's edge, with any c of the disc, for ten times around.
+            for m0 in [0, s, end - 1] {
+                for k in 0..16 {
+                    let (a, e) = (k as f64 * 0.39, k as f64 * 1.1);
+                    let r = v[m0].sqrt() * 0.999;
+                    let mut x = Cx::new(xs[m0].re + r * a.cos(), xs[m0].im + r * a.sin());
+                    let cs = Cx::new(c.re + dc * e.cos(), c.im + dc * e.sin());
+                    let mut m = m0;
+                    for _ in 0..10 * end {
+                        if m == end {
+                            m = s;
+                        }
+                        let mut d = x;
+                        d.sub_assign(&xs[m]);
+                        assert!(abs(&d) <= 2.0 * v[m].sqrt() + 1e-15, "{c:?} {m0} {k} {m}");
+                        x = step(&p, x, cs);
+                        m += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn no_tube_where_some_c_of_the_disc_escapes() {
         // Picard at the cusp c = 1/4: the orbit creeps towards 1/2, but c = 1/4 + 1e-2 in the
         // disc escapes in a few dozen steps, from anywhere near it.
         let p = params(SchemeKind::Picard, 2);
         let (c, len) = (Cx::new(0.25, 0.0), 2000);
         let xs = orbit(&p, c, len);
-        let v = settle_radii(&p, c, 1e-2, &xs);
+        let v = settle_radii(&p, c, 1e-2, &xs, None);
         assert!(v[..len - 200].iter().all(|&v| v == 0.0));
         // The same machinery on an attracting fixed point (c = −0.1) proves a tube at once.
         let c = Cx::new(-0.1, 0.0);
-        let v = settle_radii(&p, c, 1e-6, &orbit(&p, c, len));
+        let v = settle_radii(&p, c, 1e-6, &orbit(&p, c, len), None);
         assert!(v[0] > 1e-14, "{}", v[0]);
     }
 }

@@ -23,8 +23,10 @@ pub struct ReferenceOrbit {
     pub escaped: bool,
     /// Precision it was computed at.
     pub bits: u32,
-    /// `(s, p)` when the MPFR orbit came back exactly to `X_s` at step `s + p`: every entry
-    /// from there on is a copy of the one `p` before (computing it would give the same bits).
+    /// `(s, p)` when the MPFR orbit came back exactly to `X_s` at step `s + p`. The orbit then
+    /// ends there (`L = s + p`, `X_L = X_s` bit for bit): every later entry would repeat the
+    /// one `p` before, so a pixel at index `L` goes on from index `s` with the same delta
+    /// instead of storing max_iter entries.
     pub cycle: Option<(usize, usize)>,
 }
 
@@ -36,6 +38,11 @@ impl ReferenceOrbit {
 
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The orbit lasts `max_steps` steps without escaping (reaches them, or repeats first).
+    pub fn lasts(&self, max_steps: u32) -> bool {
+        !self.escaped && (self.cycle.is_some() || self.len() >= max_steps as usize)
     }
 
     /// Bytes an orbit of `steps` steps takes in memory (both roundings).
@@ -111,29 +118,23 @@ pub fn reference_orbit_until(
     let bail_f64 = m.bailout_sq().0.to_f64();
     // Brent's cycle search, exact: `X` is saved at `k = 2^j` and every later iterate compared
     // with it bit for bit. The step is a function of `X` alone (the stages and scratch are
-    // recomputed from it), so once `X_k = X_{k−p}` in MPFR the rest of the computed orbit
-    // repeats the last `p` entries exactly: they are copied instead of computed. Orbits
-    // attracted to a cycle (interior-centred views) reach this once they have converged to the
-    // working precision, and the MPFR cost of the remaining steps to max_iter is saved.
+    // recomputed from it), so once `X_k = X_{k−p}` in MPFR the rest of the orbit would repeat
+    // the last `p` entries exactly: it ends there instead (see `ReferenceOrbit::cycle`).
+    // Orbits attracted to a cycle (interior-centred views) reach this once they have
+    // converged to the working precision; the MPFR steps to max_iter, and their memory and
+    // tables, are saved.
     let mut saved: Option<(usize, Cx<Mpfr>)> = None;
     let mut cycle: Option<(usize, usize)> = None;
     for k in 0..=max_steps {
-        let ku = k as usize;
-        let period = cycle.map(|(_, p)| p);
-        let (xf, xx) = match period {
-            Some(p) => (f[ku - p].x, x[ku - p].x),
-            None => {
-                let xk = m.x();
-                (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(xk))
-            }
-        };
+        let xk = m.x();
+        let (xf, xx) = (Cx::new(xk.re.0.to_f64(), xk.im.0.to_f64()), cx_fx(xk));
         if k > 0 {
             stopped = stop(x.last().expect("k > 0"), &xx);
         }
         // (A repeating orbit has not escaped before, so it never does.)
-        if k == max_steps || stopped || period.is_none() && escapes(&mut m, xf, bail_f64) {
+        if k == max_steps || stopped || cycle.is_some() || escapes(&mut m, xf, bail_f64) {
             escaped =
-                !stopped && period.is_none() && (k < max_steps || escapes(&mut m, xf, bail_f64));
+                !stopped && cycle.is_none() && (k < max_steps || escapes(&mut m, xf, bail_f64));
             f.push(RefStep {
                 x: xf,
                 stages: [zero_f, zero_f],
@@ -147,12 +148,6 @@ pub fn reference_orbit_until(
         if k % 4096 == 0 && cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return None;
         }
-        if let Some(p) = period {
-            let (sf, sx) = (f[ku - p].clone(), x[ku - p].clone());
-            f.push(sf);
-            x.push(sx);
-            continue;
-        }
         m.steps(params.kind, 1);
         let mut sf = [zero_f, zero_f];
         let mut sx = [zero_x, zero_x];
@@ -163,7 +158,7 @@ pub fn reference_orbit_until(
         }
         f.push(RefStep { x: xf, stages: sf });
         x.push(RefStep { x: xx, stages: sx });
-        let next = ku + 1;
+        let next = k as usize + 1;
         match &saved {
             Some((s, sv)) if sv.re.0 == m.x().re.0 && sv.im.0 == m.x().im.0 => {
                 cycle = Some((*s, next - s));
@@ -276,7 +271,7 @@ mod tests {
     }
 
     #[test]
-    fn an_orbit_that_repeats_exactly_is_copied_bit_for_bit() {
+    fn an_orbit_that_repeats_exactly_ends_where_it_repeats() {
         // c = i, α = β = ½: attracted to a fixed point, which the orbit reaches at 160 bits
         // within a few hundred steps; a Mann orbit at a 2-cycle of the real line too.
         let cases = [
@@ -303,11 +298,18 @@ mod tests {
             let o = reference_orbit(&p, &c, &x0, 3000, None, None).unwrap();
             let (s, period) = o.cycle.expect("the orbit settles on a cycle at 160 bits");
             assert!(s + period < 1500, "{s} {period}");
-            assert_eq!((o.len(), o.escaped), (3000, false));
-            // Every entry as a plain MPFR loop computes it.
+            let end = s + period;
+            assert_eq!((o.len(), o.escaped, o.lasts(3000)), (end, false, true));
+            assert_eq!(o.f64[end].x, o.f64[s].x);
+            assert_eq!(o.fx[end].x, o.fx[s].x);
+            // Every entry as a plain MPFR loop computes it, and that loop comes back to X_s.
             let mut m = Machine::<Mpfr>::new(&p, &c, &bits);
             m.set_x(&x0);
-            for k in 0..=3000 {
+            let mut at_s = None;
+            for k in 0..=end {
+                if k == s {
+                    at_s = Some(m.x().clone());
+                }
                 let xk = m.x();
                 assert_eq!(
                     o.f64[k].x,
@@ -315,13 +317,15 @@ mod tests {
                     "{k}"
                 );
                 assert_eq!(o.fx[k].x, cx_fx(xk), "{k}");
-                if k < 3000 {
+                if k < end {
                     m.steps(p.kind, 1);
                     for i in 0..stages(p.kind) {
                         assert_eq!(o.fx[k].stages[i], cx_fx(m.stage(i)), "{k}");
                     }
                 }
             }
+            let at_s = at_s.expect("s ≤ end");
+            assert!(m.x().re.0 == at_s.re.0 && m.x().im.0 == at_s.im.0);
         }
     }
 

@@ -352,9 +352,10 @@ impl RefMaker {
                 quiet: quiet_r2(s.x, crit, self.crit_kappa),
             })
             .collect();
-        let settle = if !orbit.escaped && orbit.len() >= self.max_iter as usize {
+        let settle = if orbit.lasts(self.max_iter) {
             let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
-            let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs);
+            let cycle = orbit.cycle.map(|(s, _)| s);
+            let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs, cycle);
             // A tube only in the last steps (a reference on a repelling cycle, a disc of `c`
             // with escaping parameters) would only shorten the lanes' runs.
             let early = tube.len().saturating_sub(SETTLE_RUN);
@@ -535,8 +536,8 @@ impl Prepared {
                 &mut |st, next| det.push(st, next),
             )
             .ok_or(DeepError::Cancelled)?;
-            let period = (!centre.escaped && centre.len() < spec.max_iter as usize)
-                .then_some(centre.len() as u32);
+            let period =
+                (!centre.lasts(spec.max_iter) && !centre.escaped).then_some(centre.len() as u32);
             let found = period.and_then(|period| {
                 let u = nucleus_offset(&spec.params, &centre.fx, period, half_diag)?;
                 let mut cn = c.clone();
@@ -557,7 +558,7 @@ impl Prepared {
                 ref_c = cn;
                 shift = u;
                 nucleus = Some(period);
-            } else if centre.escaped || centre.len() == spec.max_iter as usize {
+            } else if centre.escaped || centre.lasts(spec.max_iter) {
                 main = Some(centre);
             } else {
                 main = Some(orbit(&c, main_start, spec.max_iter)?);
@@ -638,6 +639,7 @@ impl Prepared {
                     epsilon: opts.bla_epsilon,
                     // (A heuristic, not tuned: a quarter step per pixel.)
                     max_steps: (spec.view.width.saturating_mul(spec.view.height) / 4).max(256),
+                    cycle_start: main.orbit.cycle.map(|(s, _)| s),
                 };
                 struct Run<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a StartBounds<'a>);
                 impl WithScheme for Run<'_> {
@@ -1213,6 +1215,7 @@ fn run<'a, S: Scheme, R: Num>(
     let mut table = rf.table.as_ref().filter(|_| use_bla);
     let mut settle = &rf.settle[..];
     let mut quiet_x2 = &rf.quiet_x2[..];
+    let mut wrap = rf.orbit.cycle.map(|(s, _)| s);
     let quiet_bail = bail_sq * (1.0 - 1e-9);
     let quiet_nd = R::from_f64(1e-240, &());
     let jump_guard = BlaTable::jump_guard(bail_sq, p.opts.bla_epsilon);
@@ -1223,6 +1226,13 @@ fn run<'a, S: Scheme, R: Num>(
     let exit = 'pixel: loop {
         if k >= max_iter {
             break Exit::MaxIter;
+        }
+        if let Some(s) = wrap
+            && m + 1 >= orbit.len()
+        {
+            // `X_L = X_s` bit for bit (`ReferenceOrbit::cycle`): the same delta goes on from
+            // index `s`.
+            m = s;
         }
         dm.delta().norm_sqr_into(&mut nd);
         // An `Fx` delta (`|δ| < 1e-120`) at an index whose `X` is far inside the escape radius
@@ -1237,8 +1247,9 @@ fn run<'a, S: Scheme, R: Num>(
                 break Exit::Escaped(k, x.to_f64());
             }
         }
+        // (A tube around a cyclic reference holds for ever, see `settle_radii`.)
         if !settle.is_empty()
-            && m + ((max_iter - k) as usize) < orbit.len()
+            && (wrap.is_some() || m + ((max_iter - k) as usize) < orbit.len())
             && nd < R::from_f64(settle[m], &())
         {
             px.settled = true;
@@ -1314,6 +1325,7 @@ fn run<'a, S: Scheme, R: Num>(
                 table = rf.table.as_ref().filter(|_| use_bla);
                 settle = &rf.settle[..];
                 quiet_x2 = &rf.quiet_x2[..];
+                wrap = rf.orbit.cycle.map(|(s, _)| s);
                 dm.delta().norm_sqr_into(&mut nd);
                 rebased = true;
             }
@@ -1887,11 +1899,12 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     };
     // The steps before the first lane reaches its limit (or the settle test is due).
     let shortest = |left: &[usize; 8]| (0..lanes).map(|i| left[i]).min().unwrap_or(0).min(run_cap);
-    // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
-    // iterations left, and whether it wraps at the reference's end.
-    let limit = |len: usize, m: usize, iters: usize| -> (usize, bool) {
-        let to_end = len - 1 - m;
-        if to_end < iters {
+    // Steps a lane may run from index `m` of a reference `r` with `iters` iterations left,
+    // and whether it rebases at the reference's end. (A cyclic reference's end goes back to
+    // scalar code, which continues from the cycle's start.)
+    let limit = |r: &Reference, m: usize, iters: usize| -> (usize, bool) {
+        let to_end = r.orbit.f64.len() - 1 - m;
+        if to_end < iters && r.orbit.cycle.is_none() {
             (to_end + 1, true)
         } else {
             (to_end.min(iters), false)
@@ -1950,7 +1963,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     keys[i] = &p.reference(px.j).lane_keys;
-                    let (l, w) = limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
+                    let (l, w) = limit(p.reference(px.j), px.m, (max_iter - px.k) as usize);
                     left[i] = l;
                     wraps = wraps & !(1 << i) | u64::from(w) << i;
                     placed = true;
@@ -2144,7 +2157,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     tables[i] = main_table;
                     // Steps left: to the reference's end or to max_iter, whichever is first.
                     let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
-                    let (l, w) = limit(main_orbit.len(), 0, budget);
+                    let (l, w) = limit(p.reference(0), 0, budget);
                     left[i] = done + l;
                     wraps = wraps & !(1 << i) | u64::from(w) << i;
                 }

@@ -104,6 +104,9 @@ pub struct StartBounds<'a> {
     /// At most this many steps: the series runs serially at about 4 µs a step in `Fx`, while
     /// the steps it takes from a pixel are mostly BLA jumps of many iterations each.
     pub max_steps: u32,
+    /// The main reference's cycle start `s` when it ends where it repeats (`X_L = X_s`):
+    /// pixels go on from index `s` there with the same delta, and so does the series.
+    pub cycle_start: Option<usize>,
 }
 
 /// The machine number types of the deep engines, `f64` and `Fx`, with their conversions
@@ -238,7 +241,8 @@ fn series_run<S: Scheme, R: Coef>(
         if b.critical.iter().any(near) {
             break;
         }
-        if m + 1 >= orbit.len() {
+        let end = m + 1 >= orbit.len();
+        if end && b.cycle_start.is_none() {
             if !wraps {
                 break;
             }
@@ -249,8 +253,15 @@ fn series_run<S: Scheme, R: Coef>(
             nd.add_assign(&ser(&shift));
             dm.set_delta(&nd);
             m = 0;
-        } else if near(&b.start) {
-            break;
+        } else {
+            if let Some(s) = b.cycle_start.filter(|_| end) {
+                // A cyclic reference: `X_s = X_m`, so the tests above hold there, and the
+                // pixels go on from `s` with the same delta.
+                m = s;
+            }
+            if near(&b.start) {
+                break;
+            }
         }
         let st = &orbit[m];
         let step = RefStep {
@@ -316,6 +327,7 @@ mod tests {
             max_iter,
             epsilon: 2f64.powi(-40),
             max_steps: u32::MAX,
+            cycle_start: None,
         }
     }
 
