@@ -143,21 +143,26 @@ fn classical_set_past_1e1000_at_a_misiurewicz_point() {
     cross_validate("picard c=i r=1e-1010", &s, 4);
 }
 
+/// The public "1e14" benchmark view (the classical set, a period-252 minibrot).
+fn view_1e14(width: u32, height: u32, max_iter: u32) -> RenderSpec {
+    let p = params(SchemeKind::Picard, 2, "1", "1");
+    spec(
+        &p,
+        mandel(),
+        "-1.759817130804847813610825010561798238244-0.01259331079974986538374663184326485845034i",
+        "2e-14",
+        width,
+        height,
+        max_iter,
+    )
+}
+
 #[test]
 fn a_minibrot_view_takes_one_period_of_its_nucleus_as_the_reference() {
     // The public "1e14" benchmark view (a period-252 minibrot, max_iter 4036): the centre is
     // replaced by the nucleus, whose orbit is computed for one period only, and every pixel
     // that outlives it rebases at its end (these live 1.5 to 2.6 periods).
-    let p = params(SchemeKind::Picard, 2, "1", "1");
-    let s = spec(
-        &p,
-        mandel(),
-        "-1.759817130804847813610825010561798238244-0.01259331079974986538374663184326485845034i",
-        "2e-14",
-        32,
-        18,
-        4036,
-    );
+    let s = view_1e14(32, 18, 4036);
     let (counts, stats) = render_deep(&s, opts(Engine::Bla), LIMIT).unwrap();
     let period = stats.nucleus_period.expect("the view's nucleus is found");
     assert_eq!(stats.reference_steps, vec![period as usize]);
@@ -243,10 +248,36 @@ fn julia_interior_pixels_settle_early_and_still_match_mpfr() {
             stats.settled_pixels
         );
         eprintln!(
-            "julia interior r={radius}: {} of {interior} interior pixels settled early",
-            stats.settled_pixels
+            "julia interior r={radius}: {} of {interior} interior pixels settled early; \
+             references of {:?} steps",
+            stats.settled_pixels, stats.reference_steps
         );
+        // The references fall onto the attracting cycle and end where they repeat: pixels
+        // that outlive one go on around its cycle (and the counts above match MPFR).
+        assert!(stats.reference_steps.iter().all(|&l| l < 3000));
     }
+}
+
+#[test]
+fn pixels_go_round_a_cyclic_reference_and_match_mpfr() {
+    // The basilica (Picard, c = −1) around its repelling fixed point α = (1 − √5)/2: rounded
+    // to the view's precision, α maps to itself exactly, so the reference is one step and a
+    // cycle; the critical point's orbit is the exact 2-cycle 0, −1. Pixels go round them
+    // hundreds of times before they escape or settle, in scalar code and in the lanes.
+    let p = params(SchemeKind::Picard, 2, "1", "1");
+    let c: ComplexDecimal = "-1".parse().unwrap();
+    let alpha = "-0.61803398874989484820458683436563811772030917980576286213544862270526046281890244970720720418939113748475+0i";
+    let s = spec(&p, Plane::Julia { c }, alpha, "1e-30", 24, 18, 3000);
+    cross_validate("picard julia c=-1 at the alpha fixed point r=1e-30", &s, 10);
+    let (counts, stats) = render_deep(&s, opts(Engine::Bla), LIMIT).unwrap();
+    assert!(
+        stats.reference_steps.iter().all(|&l| l <= 4),
+        "{:?}",
+        stats.reference_steps
+    );
+    let escaped = counts.counts.iter().filter(|&&k| k < s.max_iter).count();
+    assert!(escaped > 50 && counts.counts.iter().all(|&k| k > 300));
+    assert!(stats.settled_pixels > 0);
 }
 
 #[test]
@@ -442,18 +473,9 @@ fn tables_fit_the_memory_left_by_the_orbits() {
     let (_, full) = render_deep(&s, plain, LIMIT).unwrap();
     assert_eq!(full.tables_skipped, 0);
     assert!(full.bla_jumps > 0);
-    let p = params(SchemeKind::Picard, 2, "1", "1");
     // The 1e14 benchmark view at max_iter 2 000 000: a table of max_iter steps would need
     // about 2.4 GB, the nucleus's one period (252 steps) needs 0.3 MB.
-    let s = spec(
-        &p,
-        mandel(),
-        "-1.759817130804847813610825010561798238244-0.01259331079974986538374663184326485845034i",
-        "2e-14",
-        16,
-        9,
-        2_000_000,
-    );
+    let s = view_1e14(16, 9, 2_000_000);
     let (counts, st) = render_deep(&s, opts(Engine::Bla), 1 << 30).unwrap();
     assert_eq!(st.reference_steps, vec![252]);
     assert_eq!(st.tables_skipped, 0);

@@ -357,8 +357,13 @@ impl RefMaker {
             let cycle = orbit.cycle.map(|(s, _)| s);
             let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs, cycle);
             // A tube only in the last steps (a reference on a repelling cycle, a disc of `c`
-            // with escaping parameters) would only shorten the lanes' runs.
-            let early = tube.len().saturating_sub(SETTLE_RUN);
+            // with escaping parameters) would only shorten the lanes' runs. (Around a cycle
+            // the tube holds for ever, at every index or none.)
+            let early = if cycle.is_some() {
+                tube.len()
+            } else {
+                tube.len().saturating_sub(SETTLE_RUN)
+            };
             if tube[..early].iter().any(|&v| v > 0.0) {
                 tube
             } else {
@@ -1886,9 +1891,14 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let mut left = [usize::MAX; 8];
     // Lanes that run one step further than `left` says, to the last index of their
     // reference, and rebase there onto the main start themselves (Zhuoran's rebase at a
-    // reference's end) where scalar code would choose it; a pixel that a critical point
-    // would take goes to scalar code.
+    // reference's end) where scalar code would choose it, or go round a cyclic reference; a
+    // pixel that a critical point would take goes to scalar code.
     let mut wraps = 0u64;
+    // Lanes whose reference is cyclic (`ReferenceOrbit::cycle`, its `(s, p)` per lane): at
+    // its last index they go back `p` indices with the same delta instead of rebasing.
+    let mut cycles = 0u64;
+    let mut cyc = [(0usize, 0usize); 8];
+    let main_cycle = p.reference(0).orbit.cycle;
     // Lanes are tested against their reference's settle tube where a run ends, so with a
     // main reference that has one (interior-centred views, Julia views) runs are kept short.
     let main_settle = &p.reference(0).settle;
@@ -1899,12 +1909,11 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     };
     // The steps before the first lane reaches its limit (or the settle test is due).
     let shortest = |left: &[usize; 8]| (0..lanes).map(|i| left[i]).min().unwrap_or(0).min(run_cap);
-    // Steps a lane may run from index `m` of a reference `r` with `iters` iterations left,
-    // and whether it rebases at the reference's end. (A cyclic reference's end goes back to
-    // scalar code, which continues from the cycle's start.)
-    let limit = |r: &Reference, m: usize, iters: usize| -> (usize, bool) {
-        let to_end = r.orbit.f64.len() - 1 - m;
-        if to_end < iters && r.orbit.cycle.is_none() {
+    // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
+    // iterations left, and whether it wraps at the reference's end.
+    let limit = |len: usize, m: usize, iters: usize| -> (usize, bool) {
+        let to_end = len - 1 - m;
+        if to_end < iters {
             (to_end + 1, true)
         } else {
             (to_end.min(iters), false)
@@ -1963,9 +1972,12 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     keys[i] = &p.reference(px.j).lane_keys;
-                    let (l, w) = limit(p.reference(px.j), px.m, (max_iter - px.k) as usize);
+                    let (l, w) = limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
                     left[i] = l;
                     wraps = wraps & !(1 << i) | u64::from(w) << i;
+                    let cycle = p.reference(px.j).orbit.cycle;
+                    cyc[i] = cycle.unwrap_or_default();
+                    cycles = cycles & !(1 << i) | u64::from(cycle.is_some()) << i;
                     placed = true;
                     break;
                 }
@@ -1984,6 +1996,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 keys[i] = main_keys;
                 left[i] = usize::MAX;
                 wraps &= !(1 << i);
+                cycles &= !(1 << i);
             }
         }
         if active == 0 {
@@ -2054,6 +2067,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 bla,
                 mut rebase,
             } = pr;
+            let mut cycling = 0u64;
             if done + 1 == run_len {
                 // Wrapping lanes at their reference's last index rebase whatever `|δ|`;
                 // below the start's floor only scalar code can settle the pixel.
@@ -2061,6 +2075,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     .filter(|&i| wraps >> i & 1 == 1 && left[i] == run_len)
                     .fold(0u64, |e, i| e | 1 << i)
                     & active;
+                // (A cyclic reference's lanes go round instead, below.)
+                cycling = ended & cycles;
+                let ended = ended & !cycles;
                 let mut scalar_end = ended & t0.lt_mask(&floor0);
                 if crit_refs && ended & !scalar_end != 0 {
                     // Scalar code takes the nearest start: a critical point nearer than the
@@ -2085,7 +2102,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             // BLA jumps, as scalar code would take them here (after the escape and glitch
             // tests, never where the lane rebases). A lane that jumped is tested again at its
             // new index before it steps: the run goes round without a step.
-            let bla = bla & !rebase;
+            let bla = bla & !rebase & !cycling;
             if bla != 0 {
                 let (mut moved, mut switch) = (false, 0u64);
                 for i in (0..lanes).filter(|i| bla >> i & 1 == 1) {
@@ -2157,7 +2174,29 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     tables[i] = main_table;
                     // Steps left: to the reference's end or to max_iter, whichever is first.
                     let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
-                    let (l, w) = limit(p.reference(0), 0, budget);
+                    let (l, w) = limit(main_orbit.len(), 0, budget);
+                    left[i] = done + l;
+                    wraps = wraps & !(1 << i) | u64::from(w) << i;
+                    cyc[i] = main_cycle.unwrap_or_default();
+                    cycles = cycles & !(1 << i) | u64::from(main_cycle.is_some()) << i;
+                }
+                follow_first(active, first, lanes, &mut cur, &mut cur_key);
+                run_len = shortest(&left);
+                xr = gather_x(&cur, done);
+            }
+            // (A lane that rebased here left the cycle, as scalar code would after going
+            // round: the same `X`, the same test.)
+            let cycling = cycling & !rebase;
+            if cycling != 0 {
+                // Round the cycle: `X_L = X_s` bit for bit, so the delta goes on from index
+                // `s`, `p` entries back, unchanged.
+                for i in (0..lanes).filter(|i| cycling >> i & 1 == 1) {
+                    let (s, per) = cyc[i];
+                    off[i] = off[i].wrapping_sub(per);
+                    cur[i] = cur[i].wrapping_sub(per);
+                    cur_key[i] = cur_key[i].wrapping_sub(per);
+                    let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
+                    let (l, w) = limit(p.reference(jrefs[i]).orbit.f64.len(), s, budget);
                     left[i] = done + l;
                     wraps = wraps & !(1 << i) | u64::from(w) << i;
                 }
