@@ -40,6 +40,11 @@ impl ReferenceOrbit {
         self.len() == 0
     }
 
+    /// Where a pixel goes on at the orbit's end when it is cyclic: `s` of [`Self::cycle`].
+    pub fn cycle_start(&self) -> Option<usize> {
+        self.cycle.map(|(s, _)| s)
+    }
+
     /// The orbit lasts `max_steps` steps without escaping (reaches them, or repeats first).
     pub fn lasts(&self, max_steps: u32) -> bool {
         !self.escaped && (self.cycle.is_some() || self.len() >= max_steps as usize)

@@ -247,6 +247,12 @@ impl TableBudget {
         }
         ok
     }
+
+    /// The tables left out so far, into the render's statistics.
+    fn report(&self, s: &mut DeepStats) {
+        s.tables_skipped = self.skipped.load(Ordering::Relaxed);
+        s.skipped_table_mib = self.largest_skipped.load(Ordering::Relaxed) >> 20;
+    }
 }
 
 /// The per-index bounds the vector lanes test every step, in one 16-byte load.
@@ -354,7 +360,7 @@ impl RefMaker {
             .collect();
         let settle = if orbit.lasts(self.max_iter) {
             let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
-            let cycle = orbit.cycle.map(|(s, _)| s);
+            let cycle = orbit.cycle_start();
             let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs, cycle);
             // A tube only in the last steps (a reference on a repelling cycle, a disc of `c`
             // with escaping parameters) would only shorten the lanes' runs. (Around a cycle
@@ -644,7 +650,7 @@ impl Prepared {
                     epsilon: opts.bla_epsilon,
                     // (A heuristic, not tuned: a quarter step per pixel.)
                     max_steps: (spec.view.width.saturating_mul(spec.view.height) / 4).max(256),
-                    cycle_start: main.orbit.cycle.map(|(s, _)| s),
+                    cycle_start: main.orbit.cycle_start(),
                 };
                 struct Run<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a StartBounds<'a>);
                 impl WithScheme for Run<'_> {
@@ -655,14 +661,13 @@ impl Prepared {
                 }
                 dispatch(spec.params.kind, Run(&spec.params, &main.orbit.fx, &bounds))
             });
-        let stats = DeepStats {
+        let mut stats = DeepStats {
             bits,
             nucleus_period: nucleus,
             series_steps: common.as_ref().map_or(0, |c| c.k),
-            tables_skipped: maker.budget.skipped.load(Ordering::Relaxed),
-            skipped_table_mib: maker.budget.largest_skipped.load(Ordering::Relaxed) >> 20,
             ..DeepStats::default()
         };
+        maker.budget.report(&mut stats);
         Ok(Prepared {
             spec: spec.clone(),
             opts,
@@ -757,8 +762,7 @@ impl Prepared {
         s.bla_jumps += totals.bla_jumps.load(Ordering::Relaxed);
         s.corrected_pixels += totals.corrected.load(Ordering::Relaxed);
         s.settled_pixels += totals.settled.load(Ordering::Relaxed);
-        s.tables_skipped = self.maker.budget.skipped.load(Ordering::Relaxed);
-        s.skipped_table_mib = self.maker.budget.largest_skipped.load(Ordering::Relaxed) >> 20;
+        self.maker.budget.report(s);
         s.mpfr_pixels += totals.mpfr.load(Ordering::Relaxed);
         s.reference_steps = self
             .refs
@@ -1220,7 +1224,7 @@ fn run<'a, S: Scheme, R: Num>(
     let mut table = rf.table.as_ref().filter(|_| use_bla);
     let mut settle = &rf.settle[..];
     let mut quiet_x2 = &rf.quiet_x2[..];
-    let mut wrap = rf.orbit.cycle.map(|(s, _)| s);
+    let mut wrap = rf.orbit.cycle_start();
     let quiet_bail = bail_sq * (1.0 - 1e-9);
     let quiet_nd = R::from_f64(1e-240, &());
     let jump_guard = BlaTable::jump_guard(bail_sq, p.opts.bla_epsilon);
@@ -1330,7 +1334,7 @@ fn run<'a, S: Scheme, R: Num>(
                 table = rf.table.as_ref().filter(|_| use_bla);
                 settle = &rf.settle[..];
                 quiet_x2 = &rf.quiet_x2[..];
-                wrap = rf.orbit.cycle.map(|(s, _)| s);
+                wrap = rf.orbit.cycle_start();
                 dm.delta().norm_sqr_into(&mut nd);
                 rebased = true;
             }
@@ -1894,11 +1898,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     // reference's end) where scalar code would choose it, or go round a cyclic reference; a
     // pixel that a critical point would take goes to scalar code.
     let mut wraps = 0u64;
-    // Lanes whose reference is cyclic (`ReferenceOrbit::cycle`, its `(s, p)` per lane): at
-    // its last index they go back `p` indices with the same delta instead of rebasing.
-    let mut cycles = 0u64;
-    let mut cyc = [(0usize, 0usize); 8];
-    let main_cycle = p.reference(0).orbit.cycle;
+    // A wrapping lane's reference's cycle (`ReferenceOrbit::cycle`): at its last index the
+    // lane goes back `p` indices with the same delta instead of rebasing.
+    let cycle_of = |j: usize| p.reference(j).orbit.cycle;
     // Lanes are tested against their reference's settle tube where a run ends, so with a
     // main reference that has one (interior-centred views, Julia views) runs are kept short.
     let main_settle = &p.reference(0).settle;
@@ -1975,9 +1977,6 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     let (l, w) = limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
                     left[i] = l;
                     wraps = wraps & !(1 << i) | u64::from(w) << i;
-                    let cycle = p.reference(px.j).orbit.cycle;
-                    cyc[i] = cycle.unwrap_or_default();
-                    cycles = cycles & !(1 << i) | u64::from(cycle.is_some()) << i;
                     placed = true;
                     break;
                 }
@@ -1996,7 +1995,6 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 keys[i] = main_keys;
                 left[i] = usize::MAX;
                 wraps &= !(1 << i);
-                cycles &= !(1 << i);
             }
         }
         if active == 0 {
@@ -2076,8 +2074,10 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     .fold(0u64, |e, i| e | 1 << i)
                     & active;
                 // (A cyclic reference's lanes go round instead, below.)
-                cycling = ended & cycles;
-                let ended = ended & !cycles;
+                cycling = (0..lanes)
+                    .filter(|&i| ended >> i & 1 == 1 && cycle_of(jrefs[i]).is_some())
+                    .fold(0u64, |e, i| e | 1 << i);
+                let ended = ended & !cycling;
                 let mut scalar_end = ended & t0.lt_mask(&floor0);
                 if crit_refs && ended & !scalar_end != 0 {
                     // Scalar code takes the nearest start: a critical point nearer than the
@@ -2177,8 +2177,6 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     let (l, w) = limit(main_orbit.len(), 0, budget);
                     left[i] = done + l;
                     wraps = wraps & !(1 << i) | u64::from(w) << i;
-                    cyc[i] = main_cycle.unwrap_or_default();
-                    cycles = cycles & !(1 << i) | u64::from(main_cycle.is_some()) << i;
                 }
                 follow_first(active, first, lanes, &mut cur, &mut cur_key);
                 run_len = shortest(&left);
@@ -2191,7 +2189,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 // Round the cycle: `X_L = X_s` bit for bit, so the delta goes on from index
                 // `s`, `p` entries back, unchanged.
                 for i in (0..lanes).filter(|i| cycling >> i & 1 == 1) {
-                    let (s, per) = cyc[i];
+                    let (s, per) = cycle_of(jrefs[i]).expect("a cyclic reference");
                     off[i] = off[i].wrapping_sub(per);
                     cur[i] = cur[i].wrapping_sub(per);
                     cur_key[i] = cur_key[i].wrapping_sub(per);
