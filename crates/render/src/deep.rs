@@ -1562,18 +1562,15 @@ macro_rules! lane_kernel {
             fn plain<S: Scheme>(
                 t: &LaneTests<$lanes>,
                 vm: &mut DeltaMachine<$lanes>,
-                cur: &[*const RefStep<f64>; 8],
-                cur_key: &[*const LaneKey; 8],
+                st: &mut LaneState,
                 done: &mut usize,
-                run_len: usize,
                 tried: u64,
             ) -> (Probe<$lanes>, u64) {
-                plain_steps::<S, $lanes>(t, vm, cur, cur_key, done, run_len, tried)
+                plain_steps::<S, $lanes>(t, vm, st, done, tried)
             }
             // (The closure has this function's target features, so it may call `plain`.)
-            let plain: PlainSteps<$lanes> = |t, vm, cur, cur_key, done, run_len, tried| {
-                plain::<S>(t, vm, cur, cur_key, done, run_len, tried)
-            };
+            let plain: PlainSteps<$lanes> =
+                |t, vm, st, done, tried| plain::<S>(t, vm, st, done, tried);
             deep_row_lanes::<S, $lanes>(rc, row, counts, smooth, totals, plain)
         }
     };
@@ -1633,9 +1630,129 @@ struct LaneTests<'a, L: Simd> {
     crit_tau: Option<L>,
     low: L,
     active: u64,
+    /// The first active lane (idle lanes read what it reads, see [`LaneState::follow_first`]).
+    first: usize,
+    /// For rebases onto the main reference's start ([`LaneTests::rebase`]): that reference,
+    /// Pauldelbrot's `τ²`, whether its start is a critical point, and the iteration limit.
+    main_orbit: &'a [RefStep<f64>],
+    main_keys: &'a [LaneKey],
+    tau: L,
+    main_is_critical: bool,
+    max_iter: u32,
+    /// The longest run (see `deep_row_lanes`).
+    run_cap: usize,
 }
 
-impl<L: Simd> LaneTests<'_, L> {
+/// Where the lanes are: their reference, index and limits, kept across the lane loop's runs
+/// and updated by it and by [`plain_steps`] (which rebases lanes itself).
+struct LaneState<'a> {
+    /// Per lane: its reference, that reference's table (if BLA is on).
+    jrefs: [usize; 8],
+    tables: [Option<&'a BlaTable>; 8],
+    /// The main reference's table (if BLA is on).
+    main_table: Option<&'a BlaTable>,
+    /// Per lane: steps left before a reference end or max_iter, from the run's start.
+    left: [usize; 8],
+    /// Lanes that run one step further than `left` says, to the last index of their
+    /// reference, and rebase there onto the main start themselves (Zhuoran's rebase at a
+    /// reference's end) where scalar code would choose it, or go round a cyclic reference; a
+    /// pixel that a critical point would take goes to scalar code.
+    wraps: u64,
+    /// The steps before the first lane reaches its limit (or the settle test is due).
+    run_len: usize,
+    /// Lane `i` is at index `done + off[i]` of its reference (wrapping: after a rebase the
+    /// offset is negative) and reads it at `cur[i] + done`; jumps add to both. Only the sums
+    /// are in bounds, hence `wrapping_add`.
+    off: [usize; 8],
+    cur: [*const RefStep<f64>; 8],
+    cur_key: [*const LaneKey; 8],
+    /// Per lane: steps skipped by jumps in this run, and the iteration count when the run
+    /// began.
+    skipped: [u32; 8],
+    k_at: [u32; 8],
+    /// Lanes whose rebase in this run corrected a glitch.
+    corrected: u64,
+}
+
+impl LaneState<'_> {
+    /// Idle lanes (not in `active`) read what the first active lane reads, after that lane's
+    /// pointers moved (a jump or a rebase): their results are masked out, but their reads
+    /// must be in bounds.
+    #[inline(always)]
+    fn follow_first(&mut self, active: u64, first: usize, lanes: usize) {
+        for l in (0..lanes).filter(|&l| active >> l & 1 == 0) {
+            self.cur[l] = self.cur[first];
+            self.cur_key[l] = self.cur_key[first];
+        }
+    }
+
+    /// Lane `i`'s iterations left after `done` steps of this run.
+    #[inline(always)]
+    fn budget(&self, i: usize, max_iter: u32, done: usize) -> usize {
+        (max_iter - self.k_at[i] - self.skipped[i]) as usize - done
+    }
+}
+
+/// Steps a lane may run from index `m` of a reference of `len` steps with `iters`
+/// iterations left, and whether it wraps at the reference's end.
+#[inline(always)]
+fn lane_limit(len: usize, m: usize, iters: usize) -> (usize, bool) {
+    let to_end = len - 1 - m;
+    if to_end < iters {
+        (to_end + 1, true)
+    } else {
+        (to_end.min(iters), false)
+    }
+}
+
+impl<'a, L: Simd> LaneTests<'a, L> {
+    /// The steps before the first lane reaches its limit (or the settle test is due).
+    #[inline(always)]
+    fn shortest(&self, left: &[usize; 8]) -> usize {
+        (0..L::LANES)
+            .map(|i| left[i])
+            .min()
+            .unwrap_or(0)
+            .min(self.run_cap)
+    }
+
+    /// Zhuoran's rebase of the lanes in `rebase` onto the main reference's start at `done`
+    /// steps into the run, as scalar code would do it here (`pr`: the probe there): no
+    /// critical point is nearer than the reference (else the lane would have raised an
+    /// event), so the start is the only candidate; the new delta `x − s0` takes its step at
+    /// index 0 next. Returns the lanes' `X` there.
+    #[inline(always)]
+    fn rebase(
+        &self,
+        st: &mut LaneState<'_>,
+        delta: &mut Cx<L>,
+        pr: &Probe<L>,
+        rebase: u64,
+        done: usize,
+    ) -> Cx<L> {
+        if self.main_is_critical {
+            let mut lim = pr.nd;
+            lim.mul_assign(&self.tau);
+            st.corrected |= pr.t0.lt_mask(&lim) & rebase;
+        }
+        delta.re = L::select(rebase, &pr.x0.re, &delta.re);
+        delta.im = L::select(rebase, &pr.x0.im, &delta.im);
+        for i in (0..L::LANES).filter(|i| rebase >> i & 1 == 1) {
+            st.off[i] = 0usize.wrapping_sub(done);
+            st.cur[i] = self.main_orbit.as_ptr().wrapping_sub(done);
+            st.cur_key[i] = self.main_keys.as_ptr().wrapping_sub(done);
+            st.jrefs[i] = 0;
+            st.tables[i] = st.main_table;
+            // Steps left: to the reference's end or to max_iter, whichever is first.
+            let (l, w) = lane_limit(self.main_orbit.len(), 0, st.budget(i, self.max_iter, done));
+            st.left[i] = done + l;
+            st.wraps = st.wraps & !(1 << i) | u64::from(w) << i;
+        }
+        st.follow_first(self.active, self.first, L::LANES);
+        st.run_len = self.shortest(&st.left);
+        gather_x(&st.cur, done)
+    }
+
     /// The tests of every lane at `done` steps past `cur`, before its step.
     #[inline(always)]
     fn probe(
@@ -1722,20 +1839,18 @@ impl<L: Simd> LaneTests<'_, L> {
 
 /// [`plain_steps`] for one lane type, compiled as a function of its own for the kernel's
 /// instruction set.
-type PlainSteps<L> = fn(
-    &LaneTests<L>,
-    &mut DeltaMachine<L>,
-    &[*const RefStep<f64>; 8],
-    &[*const LaneKey; 8],
-    &mut usize,
-    usize,
-    u64,
-) -> (Probe<L>, u64);
+type PlainSteps<L> =
+    fn(&LaneTests<L>, &mut DeltaMachine<L>, &mut LaneState, &mut usize, u64) -> (Probe<L>, u64);
 
 /// The lane loop's common case: plain steps of every lane from `*done` while no lane raises
-/// anything, up to the run's last index (`tried`: lanes whose jump lookup failed at `*done`).
-/// Returns the probe where it stopped, and the lanes whose delta fell towards underflow on
-/// the last step (then the probe is stale).
+/// anything but a rebase onto the main start, up to the run's last index (`tried`: lanes
+/// whose jump lookup failed at `*done`). Returns the probe where it stopped, and the lanes
+/// whose delta fell towards underflow on the last step (then the probe is stale); `*done`
+/// reaches `st.run_len` only when a rebase shortened the run (then the probe is stale too).
+///
+/// The rebases are the lane loop's own ([`LaneTests::rebase`]), taken here where the lane
+/// loop would take nothing else at that index (no event, no jump to look up, not the run's
+/// last index): on 1e14 they were three of every four returns to the lane loop.
 ///
 /// The kernels call it out of line, through [`PlainSteps`]: inlined into the whole lane
 /// loop, LLVM kept the delta and the step count on the stack, a store-to-load round trip on
@@ -1744,10 +1859,8 @@ type PlainSteps<L> = fn(
 fn plain_steps<S: Scheme, L: Simd>(
     t: &LaneTests<L>,
     vm: &mut DeltaMachine<L>,
-    cur: &[*const RefStep<f64>; 8],
-    cur_key: &[*const LaneKey; 8],
+    st: &mut LaneState,
     done: &mut usize,
-    run_len: usize,
     tried: u64,
 ) -> (Probe<L>, u64) {
     // A machine of its own whose address never escapes, so that its registers live in CPU
@@ -1759,36 +1872,27 @@ fn plain_steps<S: Scheme, L: Simd>(
     let mut at = *done;
     let mut nd = L::from_f64(0.0, &());
     m.delta().norm_sqr_into(&mut nd);
-    let mut pr = t.probe(&m, nd, cur, cur_key, at, tried);
+    let mut pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, tried);
     let mut below = 0;
-    while at + 1 < run_len && pr.event | pr.bla | pr.rebase == 0 {
-        (nd, below) = t.step::<S>(&mut m, pr.xr, cur, at);
+    while at + 1 < st.run_len {
+        if pr.event | pr.bla | pr.rebase != 0 {
+            if pr.event != 0 || pr.bla & !pr.rebase != 0 {
+                break;
+            }
+            let mut d = *m.delta();
+            pr.xr = t.rebase(st, &mut d, &pr, pr.rebase, at);
+            m.set_delta(&d);
+        }
+        (nd, below) = t.step::<S>(&mut m, pr.xr, &st.cur, at);
         at += 1;
-        if below != 0 {
+        if below != 0 || at == st.run_len {
             break;
         }
-        pr = t.probe(&m, nd, cur, cur_key, at, 0);
+        pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, 0);
     }
     vm.set_delta(m.delta());
     *done = at;
     (pr, below)
-}
-
-/// Idle lanes (not in `active`) read what the first active lane reads, after that lane's
-/// pointers moved (a jump or a rebase): their results are masked out, but their reads must be
-/// in bounds.
-#[inline(always)]
-fn follow_first(
-    active: u64,
-    first: usize,
-    lanes: usize,
-    cur: &mut [*const RefStep<f64>; 8],
-    cur_key: &mut [*const LaneKey; 8],
-) {
-    for l in (0..lanes).filter(|&l| active >> l & 1 == 0) {
-        cur[l] = cur[first];
-        cur_key[l] = cur_key[first];
-    }
 }
 
 /// A pixel in a vector lane.
@@ -1880,24 +1984,27 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let mut dc = delta;
     let mut bail_v = splat(f64::MAX);
     let mut active = 0u64;
-    // Per lane: index, reference, steps left before a reference end or max_iter.
+    // Per lane: index, and its pixel's guard against jumps over an escape.
     let mut ms = [0usize; 8];
-    // Per lane: its reference, that reference's table (if BLA is on) and its pixel's guard
-    // against jumps over an escape.
     let use_bla = p.opts.engine == Engine::Bla;
     let table_of = |j: usize| p.reference(j).table.as_ref().filter(|_| use_bla);
-    let main_table = table_of(0);
-    let mut jrefs = [0usize; 8];
-    let mut tables: [Option<&BlaTable>; 8] = [None; 8];
     let mut guards = [0.0f64; 8];
     let mut orbits: [&[RefStep<f64>]; 8] = [main_orbit; 8];
     let mut keys: [&[LaneKey]; 8] = [main_keys; 8];
-    let mut left = [usize::MAX; 8];
-    // Lanes that run one step further than `left` says, to the last index of their
-    // reference, and rebase there onto the main start themselves (Zhuoran's rebase at a
-    // reference's end) where scalar code would choose it, or go round a cyclic reference; a
-    // pixel that a critical point would take goes to scalar code.
-    let mut wraps = 0u64;
+    let mut st = LaneState {
+        jrefs: [0; 8],
+        tables: [None; 8],
+        main_table: table_of(0),
+        left: [usize::MAX; 8],
+        wraps: 0,
+        run_len: 0,
+        off: [0; 8],
+        cur: [std::ptr::null(); 8],
+        cur_key: [std::ptr::null(); 8],
+        skipped: [0; 8],
+        k_at: [0; 8],
+        corrected: 0,
+    };
     // A wrapping lane's reference's cycle (`ReferenceOrbit::cycle`): at its last index the
     // lane goes back `p` indices with the same delta instead of rebasing.
     let cycle_of = |j: usize| p.reference(j).orbit.cycle;
@@ -1908,18 +2015,6 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
         usize::MAX
     } else {
         SETTLE_RUN
-    };
-    // The steps before the first lane reaches its limit (or the settle test is due).
-    let shortest = |left: &[usize; 8]| (0..lanes).map(|i| left[i]).min().unwrap_or(0).min(run_cap);
-    // Steps a lane may run from index `m` of a reference of `len` steps with `iters`
-    // iterations left, and whether it wraps at the reference's end.
-    let limit = |len: usize, m: usize, iters: usize| -> (usize, bool) {
-        let to_end = len - 1 - m;
-        if to_end < iters {
-            (to_end + 1, true)
-        } else {
-            (to_end.min(iters), false)
-        }
     };
     // Lanes whose pixel must go (back) to scalar code: all, at first.
     let mut pending: u64 = (1u64 << lanes) - 1;
@@ -1969,14 +2064,14 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     );
                     bail_v = with_lane(bail_v, i, px.bail_sq);
                     ms[i] = px.m;
-                    jrefs[i] = px.j;
-                    tables[i] = table_of(px.j);
+                    st.jrefs[i] = px.j;
+                    st.tables[i] = table_of(px.j);
                     guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     keys[i] = &p.reference(px.j).lane_keys;
-                    let (l, w) = limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
-                    left[i] = l;
-                    wraps = wraps & !(1 << i) | u64::from(w) << i;
+                    let (l, w) = lane_limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
+                    st.left[i] = l;
+                    st.wraps = st.wraps & !(1 << i) | u64::from(w) << i;
                     placed = true;
                     break;
                 }
@@ -1993,15 +2088,33 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 ms[i] = 0;
                 orbits[i] = main_orbit;
                 keys[i] = main_keys;
-                left[i] = usize::MAX;
-                wraps &= !(1 << i);
+                st.left[i] = usize::MAX;
+                st.wraps &= !(1 << i);
             }
         }
         if active == 0 {
             break;
         }
+        let first = active.trailing_zeros() as usize;
+        let tests = LaneTests {
+            blank: &vm_blank,
+            bail: bail_v,
+            s0: (s0.re != 0.0 || s0.im != 0.0).then_some(s0v),
+            floor0,
+            crit: &critv,
+            crit_tau: (!crit_refs).then_some(tau_v),
+            low,
+            active,
+            first,
+            main_orbit,
+            main_keys,
+            tau: tau_v,
+            main_is_critical: p.main_is_critical,
+            max_iter,
+            run_cap,
+        };
         // Plain steps until some lane reaches a limit (known in advance) or raises an event.
-        let mut run_len = shortest(&left);
+        st.run_len = tests.shortest(&st.left);
         // A fresh machine per run, used only in this loop, for the steps at events (plain
         // runs step one of their own in `plain_steps`): one machine live across the whole row
         // stayed in memory, and every step's delta made store-to-load round trips.
@@ -2016,44 +2129,31 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
         // `left` reaches the last index only for a wrapping lane, and the radii are as long as
         // their orbit); an idle lane reads what the first active
         // lane reads (its results are masked out).
-        let first = active.trailing_zeros() as usize;
         let src = |i: usize| if active >> i & 1 == 1 { i } else { first };
-        // Lane `i` is at index `done + off[i]` of its reference (wrapping: after a rebase the
-        // offset is negative) and reads it at `cur[i] + done`; jumps add to both. Only the
-        // sums are in bounds, hence `wrapping_add`.
-        let mut off: [usize; 8] = std::array::from_fn(|i| ms[src(i)]);
-        let mut cur: [*const RefStep<f64>; 8] =
-            std::array::from_fn(|i| orbits[src(i)][ms[src(i)]..].as_ptr());
-        let mut cur_key: [*const LaneKey; 8] =
-            std::array::from_fn(|i| keys[src(i)][ms[src(i)]..].as_ptr());
-        // Per lane: steps skipped by jumps and jumps taken in this run, and the iteration
-        // count when the run began.
-        let (mut skipped, mut jumps) = ([0u32; 8], [0u32; 8]);
-        let k_at: [u32; 8] =
-            std::array::from_fn(|i| slots[i].as_ref().map_or(max_iter, |s| s.px.k));
-        let mut corrected = 0u64;
+        st.off = std::array::from_fn(|i| ms[src(i)]);
+        st.cur = std::array::from_fn(|i| orbits[src(i)][ms[src(i)]..].as_ptr());
+        st.cur_key = std::array::from_fn(|i| keys[src(i)][ms[src(i)]..].as_ptr());
+        // Per lane: jumps taken in this run.
+        let mut jumps = [0u32; 8];
+        st.skipped = [0; 8];
+        st.k_at = std::array::from_fn(|i| slots[i].as_ref().map_or(max_iter, |s| s.px.k));
+        st.corrected = 0;
         // Lanes whose lookup found no jump at their current index (until their next step).
         let mut tried = 0u64;
-        debug_assert!((0..lanes).all(|i| run_len <= orbits[src(i)].len() - ms[src(i)]));
+        debug_assert!((0..lanes).all(|i| st.run_len <= orbits[src(i)].len() - ms[src(i)]));
         debug_assert!((0..lanes).all(|i| keys[src(i)].len() == orbits[src(i)].len()));
-        let tests = LaneTests {
-            blank: &vm_blank,
-            bail: bail_v,
-            s0: (s0.re != 0.0 || s0.im != 0.0).then_some(s0v),
-            floor0,
-            crit: &critv,
-            crit_tau: (!crit_refs).then_some(tau_v),
-            low,
-            active,
-        };
-        while done < run_len {
+        while done < st.run_len {
             let start = done;
-            let (pr, below) = plain(&tests, &mut vm, &cur, &cur_key, &mut done, run_len, tried);
+            let (pr, below) = plain(&tests, &mut vm, &mut st, &mut done, tried);
             if done > start {
                 tried = 0;
             }
             if below != 0 {
                 flagged = below;
+                break;
+            }
+            if done == st.run_len {
+                // (A rebase in `plain_steps` shortened the run to the step it took.)
                 break;
             }
             let Probe {
@@ -2066,16 +2166,16 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 mut rebase,
             } = pr;
             let mut cycling = 0u64;
-            if done + 1 == run_len {
+            if done + 1 == st.run_len {
                 // Wrapping lanes at their reference's last index rebase whatever `|δ|`;
                 // below the start's floor only scalar code can settle the pixel.
                 let ended = (0..lanes)
-                    .filter(|&i| wraps >> i & 1 == 1 && left[i] == run_len)
+                    .filter(|&i| st.wraps >> i & 1 == 1 && st.left[i] == st.run_len)
                     .fold(0u64, |e, i| e | 1 << i)
                     & active;
                 // (A cyclic reference's lanes go round instead, below.)
                 cycling = (0..lanes)
-                    .filter(|&i| ended >> i & 1 == 1 && cycle_of(jrefs[i]).is_some())
+                    .filter(|&i| ended >> i & 1 == 1 && cycle_of(st.jrefs[i]).is_some())
                     .fold(0u64, |e, i| e | 1 << i);
                 let ended = ended & !cycling;
                 let mut scalar_end = ended & t0.lt_mask(&floor0);
@@ -2106,9 +2206,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             if bla != 0 {
                 let (mut moved, mut switch) = (false, 0u64);
                 for i in (0..lanes).filter(|i| bla >> i & 1 == 1) {
-                    let m = done.wrapping_add(off[i]);
-                    let end = m + (left[i] - done) - (wraps >> i & 1) as usize;
-                    let jump = tables[i]
+                    let m = done.wrapping_add(st.off[i]);
+                    let end = m + (st.left[i] - done) - (st.wraps >> i & 1) as usize;
+                    let jump = st.tables[i]
                         .and_then(|tab| lane_memo.find(tab, m, end, nd.lane(i), guards[i]));
                     let Some(jp) = jump else {
                         tried |= 1 << i;
@@ -2126,17 +2226,17 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                         with_lane(dl.re, i, di.re),
                         with_lane(dl.im, i, di.im),
                     ));
-                    off[i] = off[i].wrapping_add(len);
-                    cur[i] = cur[i].wrapping_add(len);
-                    cur_key[i] = cur_key[i].wrapping_add(len);
-                    left[i] -= len;
-                    skipped[i] += len as u32;
+                    st.off[i] = st.off[i].wrapping_add(len);
+                    st.cur[i] = st.cur[i].wrapping_add(len);
+                    st.cur_key[i] = st.cur_key[i].wrapping_add(len);
+                    st.left[i] -= len;
+                    st.skipped[i] += len as u32;
                     jumps[i] += 1;
                     moved = true;
                 }
                 if moved {
-                    follow_first(active, first, lanes, &mut cur, &mut cur_key);
-                    run_len = shortest(&left);
+                    st.follow_first(active, first, lanes);
+                    st.run_len = tests.shortest(&st.left);
                     if switch != 0 {
                         // Deltas that fell towards underflow continue in `Fx`.
                         flagged = switch;
@@ -2146,41 +2246,18 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 }
             }
             if rebase != 0 {
-                // Zhuoran's rebase onto the main reference's start, as scalar code would do
-                // it here: no critical point is nearer than the reference (else the lane
-                // would have raised an event), so the start is the only candidate; the
-                // new delta `x − s0` takes its step at index 0 now.
-                let mut lim = nd;
-                lim.mul_assign(&tau_v);
-                if p.main_is_critical {
-                    corrected |= t0.lt_mask(&lim) & rebase;
-                }
-                let old = *vm.delta();
-                let pick = |new: &L, old: &L| {
-                    L::from_fn(|i| {
-                        if rebase >> i & 1 == 1 {
-                            new.lane(i)
-                        } else {
-                            old.lane(i)
-                        }
-                    })
+                let mut d = *vm.delta();
+                let pr = Probe {
+                    xr,
+                    x0,
+                    nd,
+                    t0,
+                    event,
+                    bla,
+                    rebase,
                 };
-                vm.set_delta(&Cx::new(pick(&x0.re, &old.re), pick(&x0.im, &old.im)));
-                for i in (0..lanes).filter(|i| rebase >> i & 1 == 1) {
-                    off[i] = 0usize.wrapping_sub(done);
-                    cur[i] = main_orbit.as_ptr().wrapping_sub(done);
-                    cur_key[i] = main_keys.as_ptr().wrapping_sub(done);
-                    jrefs[i] = 0;
-                    tables[i] = main_table;
-                    // Steps left: to the reference's end or to max_iter, whichever is first.
-                    let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
-                    let (l, w) = limit(main_orbit.len(), 0, budget);
-                    left[i] = done + l;
-                    wraps = wraps & !(1 << i) | u64::from(w) << i;
-                }
-                follow_first(active, first, lanes, &mut cur, &mut cur_key);
-                run_len = shortest(&left);
-                xr = gather_x(&cur, done);
+                xr = tests.rebase(&mut st, &mut d, &pr, rebase, done);
+                vm.set_delta(&d);
             }
             // (A lane that rebased here left the cycle, as scalar code would after going
             // round: the same `X`, the same test.)
@@ -2189,20 +2266,20 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 // Round the cycle: `X_L = X_s` bit for bit, so the delta goes on from index
                 // `s`, `p` entries back, unchanged.
                 for i in (0..lanes).filter(|i| cycling >> i & 1 == 1) {
-                    let (s, per) = cycle_of(jrefs[i]).expect("a cyclic reference");
-                    off[i] = off[i].wrapping_sub(per);
-                    cur[i] = cur[i].wrapping_sub(per);
-                    cur_key[i] = cur_key[i].wrapping_sub(per);
-                    let budget = (max_iter - k_at[i] - skipped[i]) as usize - done;
-                    let (l, w) = limit(p.reference(jrefs[i]).orbit.f64.len(), s, budget);
-                    left[i] = done + l;
-                    wraps = wraps & !(1 << i) | u64::from(w) << i;
+                    let (s, per) = cycle_of(st.jrefs[i]).expect("a cyclic reference");
+                    st.off[i] = st.off[i].wrapping_sub(per);
+                    st.cur[i] = st.cur[i].wrapping_sub(per);
+                    st.cur_key[i] = st.cur_key[i].wrapping_sub(per);
+                    let budget = st.budget(i, max_iter, done);
+                    let (l, w) = lane_limit(p.reference(st.jrefs[i]).orbit.f64.len(), s, budget);
+                    st.left[i] = done + l;
+                    st.wraps = st.wraps & !(1 << i) | u64::from(w) << i;
                 }
-                follow_first(active, first, lanes, &mut cur, &mut cur_key);
-                run_len = shortest(&left);
-                xr = gather_x(&cur, done);
+                st.follow_first(active, first, lanes);
+                st.run_len = tests.shortest(&st.left);
+                xr = gather_x(&st.cur, done);
             }
-            let (_, below) = tests.step::<S>(&mut vm, xr, &cur, done);
+            let (_, below) = tests.step::<S>(&mut vm, xr, &st.cur, done);
             done += 1;
             tried = 0;
             if below != 0 {
@@ -2218,20 +2295,20 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             }
             let slot = slots[i].as_mut().expect("active lane");
             let px = &mut slot.px;
-            ms[i] = done.wrapping_add(off[i]);
-            if px.j != jrefs[i] {
-                px.j = jrefs[i];
+            ms[i] = done.wrapping_add(st.off[i]);
+            if px.j != st.jrefs[i] {
+                px.j = st.jrefs[i];
                 orbits[i] = &p.reference(px.j).orbit.f64;
                 keys[i] = &p.reference(px.j).lane_keys;
             }
-            px.corrected |= corrected >> i & 1 == 1;
+            px.corrected |= st.corrected >> i & 1 == 1;
             px.m = ms[i];
-            px.k += done as u32 + skipped[i];
+            px.k += done as u32 + st.skipped[i];
             px.steps += done as u64;
-            px.bla_steps += u64::from(skipped[i]);
+            px.bla_steps += u64::from(st.skipped[i]);
             px.bla_jumps += u64::from(jumps[i]);
-            left[i] -= done;
-            if left[i] == 0 {
+            st.left[i] -= done;
+            if st.left[i] == 0 {
                 pending |= 1 << i;
             }
             // Inside the tube: scalar code settles the pixel (it makes the same test).

@@ -163,6 +163,17 @@ pub trait Simd: Real<Ctx = ()> + Copy {
     fn gather_cx<'a>(f: impl Fn(usize) -> &'a Cx<f64>) -> Cx<Self> {
         Cx::new(Self::from_fn(|i| f(i).re), Self::from_fn(|i| f(i).im))
     }
+    /// `a` in the lanes whose bit is set in `mask`, `b` in the others.
+    #[inline(always)]
+    fn select(mask: u64, a: &Self, b: &Self) -> Self {
+        Self::from_fn(|i| {
+            if mask >> i & 1 == 1 {
+                a.lane(i)
+            } else {
+                b.lane(i)
+            }
+        })
+    }
     /// Lanes whose bit is set in `mask` become `v`.
     fn replace(&mut self, mask: u64, v: f64) {
         let old = *self;
