@@ -178,6 +178,15 @@ fn a_minibrot_view_takes_one_period_of_its_nucleus_as_the_reference() {
         long * 2 > counts.counts.len(),
         "only {long} pixels outlive a period"
     );
+    // After the series start every pixel's BLA jumps are a few steps long with no long one
+    // ahead: the pixels take those as plain steps in the vector lanes (a scalar jump costs
+    // about 14 lane steps), so they take fewer than two jumps each, where they took eight.
+    assert!(
+        stats.bla_jumps < 2 * counts.counts.len() as u64,
+        "{} BLA jumps for {} pixels",
+        stats.bla_jumps,
+        counts.counts.len()
+    );
     cross_validate("picard 1e14 benchmark view at 32x18", &s, 50);
 }
 

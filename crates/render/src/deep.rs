@@ -198,6 +198,9 @@ struct Reference {
     table: Option<BlaTable>,
     /// What the vector lanes test at every index (see [`LaneKey`]).
     lane_keys: Vec<LaneKey>,
+    /// Per index `m`: the largest lane key `r2` at `m … m + 2^VECTOR_JUMP_LEVEL`, where a
+    /// pixel with a smaller `|δ|²` has no long jump ahead (see `run`'s handoff).
+    long_ahead: Vec<f64>,
     start: Cx<f64>,
     /// References that reach max_iter without escaping: per index, the `|δ|²` below which
     /// a pixel provably stays in a tube around the orbit to its end ([`settle_radii`]), so it
@@ -213,7 +216,7 @@ impl Reference {
     /// roundings and the per-index data of [`RefMaker::finish`] (lane keys, the quiet path's
     /// `|X|²`, the settle tube and the `x` values it is computed from).
     fn bytes_for(steps: u64) -> u64 {
-        let per_index = size_of::<LaneKey>() + 2 * size_of::<f64>() + size_of::<Cx<f64>>();
+        let per_index = size_of::<LaneKey>() + 3 * size_of::<f64>() + size_of::<Cx<f64>>();
         ReferenceOrbit::bytes_for(steps) + (steps + 1) * per_index as u64
     }
 }
@@ -344,7 +347,7 @@ impl RefMaker {
             .map(|set| BlaTable::build(&self.params, &orbit.fx, set));
         let j = VECTOR_JUMP_LEVEL;
         let crit = &self.points[1..];
-        let lane_keys = (0..orbit.f64.len())
+        let lane_keys: Vec<LaneKey> = (0..orbit.f64.len())
             .map(|m| match &table {
                 Some(t) => {
                     let tree = t.entry(j, m).map_or(0.0, |b| b.r2_f64);
@@ -356,6 +359,12 @@ impl RefMaker {
             .map(|(r2, s)| LaneKey {
                 r2,
                 quiet: quiet_r2(s.x, crit, self.crit_kappa),
+            })
+            .collect();
+        let long_ahead = (0..lane_keys.len())
+            .map(|m| {
+                let end = (m + (1 << j) + 1).min(lane_keys.len());
+                lane_keys[m..end].iter().map(|k| k.r2).fold(0.0, f64::max)
             })
             .collect();
         let settle = if orbit.lasts(self.max_iter) {
@@ -398,6 +407,7 @@ impl RefMaker {
             quiet_x2,
             settle,
             lane_keys,
+            long_ahead,
             start: orbit.f64[0].x,
             orbit,
             table,
@@ -960,6 +970,15 @@ enum Jump<'a> {
 }
 
 impl Jump<'_> {
+    /// The steps it skips.
+    #[inline(always)]
+    fn len(self) -> u32 {
+        match self {
+            Jump::Tree(b) => b.len,
+            Jump::F64(c) => c.len,
+        }
+    }
+
     /// The jump (`core::perturb::quad_step`); the number of steps skipped.
     #[inline(always)]
     fn apply<R: Num>(self, delta: &mut Cx<R>, dc: &Cx<R>, dc_fx: &Cx<Fx>, nd: R) -> u32 {
@@ -1204,7 +1223,8 @@ fn run<'a, S: Scheme, R: Num>(
     vector: bool,
     memo: &mut JumpMemo<'a>,
 ) -> Exit {
-    // Hand the pixel to a vector lane at the first plain step that BLA cannot skip.
+    // Hand the pixel to a vector lane at the first plain step that BLA cannot skip, or that
+    // only a short jump skips with no long one ahead (see below).
     let handoff = vector && R::IS_F64;
     // A local copy whose address never escapes, so its registers can live in CPU registers.
     let mut dm = dm_out.clone();
@@ -1345,11 +1365,20 @@ fn run<'a, S: Scheme, R: Num>(
         });
         // (Never right after a rebase: the lane would recompute the distances from the
         // rounded new delta and could ask for the same rebase again, forever.)
+        //
+        // A jump shorter than the lanes' own (`2^VECTOR_JUMP_LEVEL` steps) is left to the
+        // lanes' plain steps where no long jump is possible in the next `2^VECTOR_JUMP_LEVEL`
+        // indices at this `|δ|` (which only grows): a scalar jump is a lookup and a chain of
+        // dependent operations, about as long as 14 steps of a lane. On 1e14 the pixels took
+        // seven jumps of three steps each after the series start, a fifth of the render; a
+        // short jump that leads into long ones (the dips of 5e113) stays here.
         if handoff
             && progressed
             && !near
             && !rebased
-            && jump.is_none()
+            && jump.is_none_or(|j| {
+                j.len() < 1 << VECTOR_JUMP_LEVEL && R::from_f64(rf.long_ahead[m], &()) <= nd
+            })
             && (table.is_none() || m & 1 == 1)
         {
             break Exit::Handoff;
