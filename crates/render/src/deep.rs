@@ -213,8 +213,9 @@ struct Reference {
 
 impl Reference {
     /// Bytes a reference of `steps` steps takes without its BLA table: the orbit in both
-    /// roundings and the per-index data of [`RefMaker::finish`] (lane keys, the quiet path's
-    /// `|X|²`, the settle tube and the `x` values it is computed from).
+    /// roundings and the per-index data of [`RefMaker::finish`] (lane keys and their
+    /// look-ahead, the quiet path's `|X|²`, the settle tube and the `x` values it is computed
+    /// from).
     fn bytes_for(steps: u64) -> u64 {
         let per_index = size_of::<LaneKey>() + 3 * size_of::<f64>() + size_of::<Cx<f64>>();
         ReferenceOrbit::bytes_for(steps) + (steps + 1) * per_index as u64
