@@ -984,15 +984,10 @@ impl Jump<'_> {
     #[inline(always)]
     fn apply<R: Num>(self, delta: &mut Cx<R>, dc: &Cx<R>, dc_fx: &Cx<Fx>, nd: R) -> u32 {
         match self {
-            Jump::Tree(b) => {
-                R::apply(b, delta, dc, dc_fx, nd);
-                b.len
-            }
-            Jump::F64(c) => {
-                R::apply_f64(c, delta, dc);
-                c.len
-            }
+            Jump::Tree(b) => R::apply(b, delta, dc, dc_fx, nd),
+            Jump::F64(c) => R::apply_f64(c, delta, dc),
         }
+        self.len()
     }
 }
 
@@ -1660,7 +1655,7 @@ struct LaneTests<'a, L: Simd> {
     crit_tau: Option<L>,
     low: L,
     active: u64,
-    /// The first active lane (idle lanes read what it reads, see [`LaneState::follow_first`]).
+    /// The first active lane (idle lanes read what it reads, see [`LaneTests::moved`]).
     first: usize,
     /// For rebases onto the main reference's start ([`LaneTests::rebase`]): that reference,
     /// Pauldelbrot's `τ²`, whether its start is a critical point, and the iteration limit.
@@ -1705,15 +1700,13 @@ struct LaneState<'a> {
 }
 
 impl LaneState<'_> {
-    /// Idle lanes (not in `active`) read what the first active lane reads, after that lane's
-    /// pointers moved (a jump or a rebase): their results are masked out, but their reads
-    /// must be in bounds.
+    /// Lane `i`'s limit once it is at index `m` of a reference of `len` entries with `iters`
+    /// iterations left, `done` steps into the run ([`lane_limit`]).
     #[inline(always)]
-    fn follow_first(&mut self, active: u64, first: usize, lanes: usize) {
-        for l in (0..lanes).filter(|&l| active >> l & 1 == 0) {
-            self.cur[l] = self.cur[first];
-            self.cur_key[l] = self.cur_key[first];
-        }
+    fn limit(&mut self, i: usize, len: usize, m: usize, iters: usize, done: usize) {
+        let (l, w) = lane_limit(len, m, iters);
+        self.left[i] = done + l;
+        self.wraps = self.wraps & !(1 << i) | u64::from(w) << i;
     }
 
     /// Lane `i`'s iterations left after `done` steps of this run.
@@ -1746,6 +1739,18 @@ impl<'a, L: Simd> LaneTests<'a, L> {
             .min(self.run_cap)
     }
 
+    /// After some lanes' pointers moved (a jump, a rebase, a cycle): idle lanes read what the
+    /// first active lane reads (their results are masked out, but their reads must be in
+    /// bounds), and the run ends at the new shortest limit.
+    #[inline(always)]
+    fn moved(&self, st: &mut LaneState<'_>) {
+        for l in (0..L::LANES).filter(|&l| self.active >> l & 1 == 0) {
+            st.cur[l] = st.cur[self.first];
+            st.cur_key[l] = st.cur_key[self.first];
+        }
+        st.run_len = self.shortest(&st.left);
+    }
+
     /// Zhuoran's rebase of the lanes in `rebase` onto the main reference's start at `done`
     /// steps into the run, as scalar code would do it here (`pr`: the probe there): no
     /// critical point is nearer than the reference (else the lane would have raised an
@@ -1774,12 +1779,10 @@ impl<'a, L: Simd> LaneTests<'a, L> {
             st.jrefs[i] = 0;
             st.tables[i] = st.main_table;
             // Steps left: to the reference's end or to max_iter, whichever is first.
-            let (l, w) = lane_limit(self.main_orbit.len(), 0, st.budget(i, self.max_iter, done));
-            st.left[i] = done + l;
-            st.wraps = st.wraps & !(1 << i) | u64::from(w) << i;
+            let iters = st.budget(i, self.max_iter, done);
+            st.limit(i, self.main_orbit.len(), 0, iters, done);
         }
-        st.follow_first(self.active, self.first, L::LANES);
-        st.run_len = self.shortest(&st.left);
+        self.moved(st);
         gather_x(&st.cur, done)
     }
 
@@ -2099,9 +2102,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     keys[i] = &p.reference(px.j).lane_keys;
-                    let (l, w) = lane_limit(orbits[i].len(), px.m, (max_iter - px.k) as usize);
-                    st.left[i] = l;
-                    st.wraps = st.wraps & !(1 << i) | u64::from(w) << i;
+                    st.limit(i, orbits[i].len(), px.m, (max_iter - px.k) as usize, 0);
                     placed = true;
                     break;
                 }
@@ -2186,15 +2187,8 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 // (A rebase in `plain_steps` shortened the run to the step it took.)
                 break;
             }
-            let Probe {
-                mut xr,
-                x0,
-                nd,
-                t0,
-                mut event,
-                bla,
-                mut rebase,
-            } = pr;
+            let (mut xr, mut event, mut rebase) = (pr.xr, pr.event, pr.rebase);
+            let (nd, t0) = (pr.nd, pr.t0);
             let mut cycling = 0u64;
             if done + 1 == st.run_len {
                 // Wrapping lanes at their reference's last index rebase whatever `|δ|`;
@@ -2232,7 +2226,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             // BLA jumps, as scalar code would take them here (after the escape and glitch
             // tests, never where the lane rebases). A lane that jumped is tested again at its
             // new index before it steps: the run goes round without a step.
-            let bla = bla & !rebase & !cycling;
+            let bla = pr.bla & !rebase & !cycling;
             if bla != 0 {
                 let (mut moved, mut switch) = (false, 0u64);
                 for i in (0..lanes).filter(|i| bla >> i & 1 == 1) {
@@ -2265,8 +2259,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     moved = true;
                 }
                 if moved {
-                    st.follow_first(active, first, lanes);
-                    st.run_len = tests.shortest(&st.left);
+                    tests.moved(&mut st);
                     if switch != 0 {
                         // Deltas that fell towards underflow continue in `Fx`.
                         flagged = switch;
@@ -2277,15 +2270,6 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             }
             if rebase != 0 {
                 let mut d = *vm.delta();
-                let pr = Probe {
-                    xr,
-                    x0,
-                    nd,
-                    t0,
-                    event,
-                    bla,
-                    rebase,
-                };
                 xr = tests.rebase(&mut st, &mut d, &pr, rebase, done);
                 vm.set_delta(&d);
             }
@@ -2300,13 +2284,10 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     st.off[i] = st.off[i].wrapping_sub(per);
                     st.cur[i] = st.cur[i].wrapping_sub(per);
                     st.cur_key[i] = st.cur_key[i].wrapping_sub(per);
-                    let budget = st.budget(i, max_iter, done);
-                    let (l, w) = lane_limit(p.reference(st.jrefs[i]).orbit.f64.len(), s, budget);
-                    st.left[i] = done + l;
-                    st.wraps = st.wraps & !(1 << i) | u64::from(w) << i;
+                    let len = p.reference(st.jrefs[i]).orbit.f64.len();
+                    st.limit(i, len, s, st.budget(i, max_iter, done), done);
                 }
-                st.follow_first(active, first, lanes);
-                st.run_len = tests.shortest(&st.left);
+                tests.moved(&mut st);
                 xr = gather_x(&st.cur, done);
             }
             let (_, below) = tests.step::<S>(&mut vm, xr, &st.cur, done);
