@@ -341,11 +341,26 @@ impl RefMaker {
 
     /// The tables and per-index data of a computed orbit.
     fn finish(&self, orbit: ReferenceOrbit) -> Reference {
-        let table = self
-            .table
-            .as_ref()
-            .filter(|_| self.budget.take(BlaTable::bytes_for(orbit.len() as u64)))
-            .map(|set| BlaTable::build(&self.params, &orbit.fx, set));
+        self.finish_beside(orbit, |_| ()).0
+    }
+
+    /// [`Self::finish`], with `beside` run on the orbit while its BLA table is built: the
+    /// table's passes are parallel, `beside` (the common start, a serial series run) takes a
+    /// core they would leave idle between passes. (On 4e533 the two took 0.22 s and 0.28 s.)
+    fn finish_beside<T: Send>(
+        &self,
+        orbit: ReferenceOrbit,
+        beside: impl FnOnce(&ReferenceOrbit) -> T + Send,
+    ) -> (Reference, T) {
+        let (table, extra) = rayon::join(
+            || {
+                self.table
+                    .as_ref()
+                    .filter(|_| self.budget.take(BlaTable::bytes_for(orbit.len() as u64)))
+                    .map(|set| BlaTable::build(&self.params, &orbit.fx, set))
+            },
+            || beside(&orbit),
+        );
         let j = VECTOR_JUMP_LEVEL;
         let crit = &self.points[1..];
         let lane_keys: Vec<LaneKey> = (0..orbit.f64.len())
@@ -404,7 +419,7 @@ impl RefMaker {
                 }
             })
             .collect();
-        Reference {
+        let reference = Reference {
             quiet_x2,
             settle,
             lane_keys,
@@ -412,7 +427,8 @@ impl RefMaker {
             start: orbit.f64[0].x,
             orbit,
             table,
-        }
+        };
+        (reference, extra)
     }
 }
 
@@ -631,47 +647,52 @@ impl Prepared {
             memory_limit.saturating_sub(image + orbits),
             Ordering::Relaxed,
         );
+        // Every pixel's common start (a series along the main orbit), computed while the
+        // orbit's table is built.
+        let common_of = |orbit: &ReferenceOrbit| {
+            if opts.engine != Engine::Bla || !opts.series {
+                return None;
+            }
+            let start = orbit.f64[0].x;
+            let t = if mandelbrot { dc_max } else { half_diag };
+            let m64 = f64_machine(spec, maker.c.to_f64());
+            // The escape radius is 1-Lipschitz in |c|, so no pixel's is below this.
+            let r = (m64.bailout_sq().sqrt() - if mandelbrot { t.to_f64() } else { 0.0 })
+                * (1.0 - 1e-12);
+            let bounds = StartBounds {
+                t,
+                mandelbrot,
+                start,
+                critical: &critical,
+                floor: floor_sq(&start),
+                bail_sq: r * r,
+                max_iter: spec.max_iter,
+                epsilon: opts.bla_epsilon,
+                // (A heuristic, not tuned: a quarter step per pixel.)
+                max_steps: (spec.view.width.saturating_mul(spec.view.height) / 4).max(256),
+                cycle_start: orbit.cycle_start(),
+            };
+            struct Run<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a StartBounds<'a>);
+            impl WithScheme for Run<'_> {
+                type Output = Option<CommonStart>;
+                fn run<S: Scheme>(self) -> Option<CommonStart> {
+                    common_start::<S>(self.0, self.1, self.2)
+                }
+            }
+            dispatch(spec.params.kind, Run(&spec.params, &orbit.fx, &bounds))
+        };
         // The main reference now; one per critical point of F when a pixel first rebases onto
         // it (interior views and most Picard ones never do).
         let mut refs: Vec<OnceLock<Reference>> = Vec::new();
+        let mut common = None;
         if let Some(orbit) = main {
-            refs.push(OnceLock::from(maker.finish(orbit)));
+            let (main_ref, cs) = maker.finish_beside(orbit, common_of);
+            refs.push(OnceLock::from(main_ref));
+            common = cs;
             if opts.critical_references {
                 refs.extend(critical.iter().map(|_| OnceLock::new()));
             }
         }
-        let common = refs
-            .first()
-            .filter(|_| opts.engine == Engine::Bla && opts.series)
-            .and_then(OnceLock::get)
-            .and_then(|main| {
-                let t = if mandelbrot { dc_max } else { half_diag };
-                let m64 = f64_machine(spec, maker.c.to_f64());
-                // The escape radius is 1-Lipschitz in |c|, so no pixel's is below this.
-                let r = (m64.bailout_sq().sqrt() - if mandelbrot { t.to_f64() } else { 0.0 })
-                    * (1.0 - 1e-12);
-                let bounds = StartBounds {
-                    t,
-                    mandelbrot,
-                    start: main.start,
-                    critical: &critical,
-                    floor: floor_sq(&main.start),
-                    bail_sq: r * r,
-                    max_iter: spec.max_iter,
-                    epsilon: opts.bla_epsilon,
-                    // (A heuristic, not tuned: a quarter step per pixel.)
-                    max_steps: (spec.view.width.saturating_mul(spec.view.height) / 4).max(256),
-                    cycle_start: main.orbit.cycle_start(),
-                };
-                struct Run<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a StartBounds<'a>);
-                impl WithScheme for Run<'_> {
-                    type Output = Option<CommonStart>;
-                    fn run<S: Scheme>(self) -> Option<CommonStart> {
-                        common_start::<S>(self.0, self.1, self.2)
-                    }
-                }
-                dispatch(spec.params.kind, Run(&spec.params, &main.orbit.fx, &bounds))
-            });
         let mut stats = DeepStats {
             bits,
             nucleus_period: nucleus,
