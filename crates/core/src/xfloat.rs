@@ -263,10 +263,39 @@ impl PartialEq for Fx {
     }
 }
 
+impl Fx {
+    /// The order by the sign of `self − other`, as the sum computes it: exact for finite
+    /// values (an `f64` sum is zero only when exact, and never has the wrong sign). The
+    /// reference for [`PartialOrd`], and its answer at infinities.
+    fn cmp_by_difference(&self, other: &Self) -> Option<Ordering> {
+        Fx::add(*self, other.neg()).m.partial_cmp(&0.0)
+    }
+}
+
+/// By sign, then binade, then mantissa, without the sum: deltas are compared with radii at
+/// every BLA lookup, and a sum (two binades, an alignment, a rescale) was most of the `Fx`
+/// lookups' time on 4e533. The answers are [`Fx::cmp_by_difference`]'s (a test checks).
 impl PartialOrd for Fx {
     #[inline(always)]
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Fx::add(*self, other.neg()).m.partial_cmp(&0.0)
+        let (a, b) = (self.m, other.m);
+        if !a.is_finite() || !b.is_finite() {
+            return self.cmp_by_difference(other);
+        }
+        let sign = |v: f64| (v > 0.0) as i8 - (v < 0.0) as i8;
+        let (sa, sb) = (sign(a), sign(b));
+        if sa != sb || sa == 0 {
+            return Some(sa.cmp(&sb));
+        }
+        let (ta, tb) = (self.log2_floor(), other.log2_floor());
+        let by_size = if ta != tb {
+            ta.cmp(&tb)
+        } else {
+            // The same binade: the stored exponents differ by at most `2·RANGE`, so `b`
+            // rescales exactly onto `a`'s.
+            a.abs().partial_cmp(&(b.abs() * pow2(other.e - self.e)))?
+        };
+        Some(if sa > 0 { by_size } else { by_size.reverse() })
     }
 }
 
@@ -489,6 +518,29 @@ mod tests {
             r.div_assign(&fb);
             prop_assert!(close(r, a / b));
             prop_assert_eq!(fa.partial_cmp(&fb), a.partial_cmp(&b));
+        }
+
+        /// The direct comparison answers as the sign of the difference does, across
+        /// exponents, signs, zeros and lazily normalised mantissas.
+        #[test]
+        fn comparison_is_the_sign_of_the_difference(
+            a in -4.0f64..4.0, b in -4.0f64..4.0,
+            ea in -3000i32..3000, de in -70i32..70,
+            la in -350i32..350, lb in -350i32..350,
+            zero in 0u8..8,
+        ) {
+            // Mantissas anywhere in the lazy range (as products leave them), equal values
+            // written two ways, and zeros.
+            let x = Fx { m: a * pow2(la), e: ea - la };
+            let y = match zero {
+                0 => Fx::ZERO,
+                1 => Fx::ZERO.neg(),
+                2 => Fx { m: x.m * pow2(lb.clamp(-300, 300) / 2), e: x.e - lb.clamp(-300, 300) / 2 },
+                _ => Fx { m: b * pow2(lb), e: ea + de - lb },
+            };
+            for (p, q) in [(x, y), (y, x), (x, x), (y, y)] {
+                prop_assert_eq!(p.partial_cmp(&q), p.cmp_by_difference(&q), "{:?} {:?}", p, q);
+            }
         }
 
         /// Scaling both operands by `2^k` for any `k` scales the result exactly.
