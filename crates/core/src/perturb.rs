@@ -893,8 +893,9 @@ impl BlaTable {
                 .map(|p| p[0].then(&p[1], set.dc_max))
                 .collect()
         };
-        let stored =
-            |level: &[Built]| -> Vec<Bla> { level.iter().map(|b| b.stored(set.dc_max)).collect() };
+        let stored = |level: &[Built]| -> Vec<Bla> {
+            level.par_iter().map(|b| b.stored(set.dc_max)).collect()
+        };
         // Each merged level keeps its bounds only until the level above is built; the single
         // steps keep theirs for the chains, and are stored last.
         let mut levels = vec![Vec::new()];
@@ -946,7 +947,7 @@ impl BlaTable {
             .enumerate()
             .map(|(l, level)| match l {
                 0 => Vec::new(),
-                _ => level.iter().map(F64Jump::of).collect(),
+                _ => level.par_iter().map(F64Jump::of).collect(),
             })
             .collect();
         BlaTable {
