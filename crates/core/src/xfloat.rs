@@ -417,9 +417,17 @@ impl Real for Fx {
         if m == 0.0 {
             return;
         }
-        // Make the exponent even so it halves exactly.
+        if !m.is_finite() || m < 0.0 {
+            *self = Fx { m: m.sqrt(), e: 0 };
+            return;
+        }
+        // Make the exponent even so it halves exactly. The root of a mantissa in `[1, 4)` is
+        // in `[1, 2)`, already normalised (the BLA tables take several roots per entry).
         let (m, e) = if e % 2 != 0 { (m * 2.0, e - 1) } else { (m, e) };
-        *self = Fx::new(m.sqrt(), e / 2);
+        *self = Fx {
+            m: m.sqrt(),
+            e: e / 2,
+        };
     }
     #[inline(always)]
     fn assign_add(&mut self, a: &Self, b: &Self) {
@@ -518,6 +526,12 @@ mod tests {
             r.div_assign(&fb);
             prop_assert!(close(r, a / b));
             prop_assert_eq!(fa.partial_cmp(&fb), a.partial_cmp(&b));
+            r = fa;
+            r.abs_assign();
+            r.sqrt_assign();
+            prop_assert!(close(r, a.abs().sqrt()));
+            // A root comes out normalised: its parts are its own fields.
+            prop_assert!(r.m == 0.0 || r.parts() == (r.m, r.e));
         }
 
         /// The direct comparison answers as the sign of the difference does, across
@@ -557,6 +571,12 @@ mod tests {
             let (m1, e1) = prod.parts();
             let (m2, e2) = fx(a * b).parts();
             prop_assert!(m1 == m2 && (m1 == 0.0 || e1 == e2 + 2 * k));
+            // The root of `a·4^k` is the root of `a` times `2^k`, bit for bit.
+            let mut root = Fx::new(a.abs(), 2 * k);
+            root.sqrt_assign();
+            let (m1, e1) = root.parts();
+            let (m2, e2) = fx(a.abs().sqrt()).parts();
+            prop_assert!(m1 == m2 && (m1 == 0.0 || e1 == e2 + k));
         }
     }
 
