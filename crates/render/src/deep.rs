@@ -2241,7 +2241,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 rebase |= ended & !scalar_end;
             }
             if event != 0 {
-                flagged = (event | rebase) & active;
+                flagged = event & active;
                 break;
             }
             // BLA jumps, as scalar code would take them here (after the escape and glitch
@@ -2442,6 +2442,65 @@ mod tests {
             .reference_or_build(1, Some(&raised))
             .expect("already built");
         assert!(std::ptr::eq(r, again));
+    }
+
+    /// Every pixel's path is its own: the counts, smooth values, plain steps and jumps of
+    /// every row are the same with 1, 2, 4 and 8 lanes (so the AVX2 and AVX-512 kernels give
+    /// the same image). Lanes meet each other's events at the ends of shared runs; once a
+    /// neighbour's escape sent lanes with a rebase due to scalar code, where they took a
+    /// short jump that a lane would have stepped (a pixel of 1e50 ended 61 iterations apart
+    /// with 8 lanes). A minibrot view, where rebases and escapes are frequent.
+    #[test]
+    fn a_pixel_does_not_depend_on_its_lane_neighbours() {
+        use crate::lanes::Lanes;
+        use jungck_core::scheme::Picard;
+        let spec = test_spec(
+            SchemeKind::Picard,
+            "1",
+            "-1.759817130804847813610825010561798238244-0.012593310799749865383746631843264858450i",
+            "2e-14",
+            (48, 27),
+            4036,
+        );
+        let p = Prepared::new(&spec, DeepOptions::default(), 1 << 30, None).unwrap();
+        let rc = RowCtx::new(&p, None);
+        let (w, h) = (spec.view.width as usize, spec.view.height);
+        fn image<L: Simd>(rc: &RowCtx, w: usize, h: u32) -> (Vec<u32>, Vec<u32>, u64, u64) {
+            let totals = Totals::default();
+            let (mut counts, mut smooth) = (vec![0u32; w], vec![0f32; w]);
+            let (mut all, mut bits, mut steps) = (Vec::new(), Vec::new(), 0);
+            for row in 0..h {
+                steps += deep_row_lanes::<Picard, L>(
+                    rc,
+                    row,
+                    &mut counts,
+                    &mut smooth,
+                    &totals,
+                    plain_steps::<Picard, L>,
+                );
+                all.extend_from_slice(&counts);
+                bits.extend(smooth.iter().map(|v| v.to_bits()));
+            }
+            (all, bits, steps, totals.bla_jumps.load(Ordering::Relaxed))
+        }
+        let one = image::<Lanes<1>>(&rc, w, h);
+        for (n, other) in [
+            (2, image::<Lanes<2>>(&rc, w, h)),
+            (4, image::<Lanes<4>>(&rc, w, h)),
+            (8, image::<Lanes<8>>(&rc, w, h)),
+        ] {
+            let differ = one.0.iter().zip(&other.0).filter(|(a, b)| a != b).count();
+            let smooth = one.1.iter().zip(&other.1).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                (differ, smooth, other.2, other.3),
+                (0, 0, one.2, one.3),
+                "{n} lanes against 1: differing counts, smooth values; steps, jumps"
+            );
+        }
+        // (Not vacuous: the counts vary, and the pixels step and jump.)
+        let (lo, hi) = (one.0.iter().min().unwrap(), one.0.iter().max().unwrap());
+        eprintln!("counts {lo}..{hi}, {} steps, {} jumps", one.2, one.3);
+        assert!(hi > lo && one.2 > 0 && one.3 > 0);
     }
 
     /// The memo answers exactly as `find_jump` at every index, for `|δ|²` on, just below and
