@@ -1192,6 +1192,33 @@ impl BlaTable {
         (found > 0).then_some(found)
     }
 
+    /// [`Self::lookup_level`]'s answer by bisection, in about `log2` of the rungs' count
+    /// tests instead of one per level climbed. The same answer: the test holds up to some
+    /// level and fails above it, since a merged entry's radius is at most its first half's,
+    /// its `x2_max` at least its first half's, and a longer entry only comes nearer `end`.
+    /// For `Fx` deltas, whose jumps climb ten levels and more (4e533: 1 745 steps on
+    /// average) and are not memoised.
+    #[inline(always)]
+    pub fn lookup_level_bisect(
+        &self,
+        m: usize,
+        end: usize,
+        within: impl Fn(&Rung) -> bool,
+    ) -> Option<usize> {
+        let rungs = self.rungs_at(m);
+        let pass = |i: usize| m + (2 << i) <= end && within(&rungs[i]);
+        let (mut lo, mut hi) = (0, rungs.len());
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if pass(mid) {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        (lo > 0).then_some(lo)
+    }
+
     /// The entry at `m` of `level ≥ 1` as an [`F64Jump`] (`len` 0 where it does not fit `f64`).
     #[inline(always)]
     pub fn compact(&self, level: usize, m: usize) -> &F64Jump {
@@ -1663,9 +1690,23 @@ mod tests {
                     .map(|r| (r.r2_f64, r.x2_max))
                     .collect();
                 assert_eq!(have, want, "orbit of {len} steps, start {m}");
+                // Radii shrink and `x2_max` grows with the level: what bisection relies on.
+                assert!(
+                    got.windows(2)
+                        .all(|w| w[1].r2 <= w[0].r2 && w[1].x2_max >= w[0].x2_max),
+                    "orbit of {len} steps, start {m}"
+                );
                 // The lookup takes the longest entry whose rung and all below it pass.
                 for limit in [0.0, 1e-12, 1e-6, 1.0] {
                     let level = t.lookup_level(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
+                    for end in [len, m + 5, m + 9] {
+                        let ok = |r: &Rung| r.r2_f64 > limit && r.x2_max < 1e9;
+                        assert_eq!(
+                            t.lookup_level_bisect(m, end, ok),
+                            t.lookup_level(m, end, ok),
+                            "start {m}, end {end}, limit {limit}"
+                        );
+                    }
                     let found = level.map(|l| t.entry(l, m).expect("the lookup's entry"));
                     let climb = want.iter().take_while(|(r2, _)| *r2 > limit).count();
                     let climb = (1..=climb)

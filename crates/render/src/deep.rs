@@ -1029,7 +1029,11 @@ fn find_jump<R: Num>(
     }
     let ok = |r: &Rung| r.x2_max < jump_guard && R::within(nd, r);
     let tree = if m & 1 == 1 {
-        tab.lookup_level(m, end, ok)
+        if R::IS_F64 {
+            tab.lookup_level(m, end, ok)
+        } else {
+            tab.lookup_level_bisect(m, end, ok)
+        }
     } else {
         None
     };
