@@ -1997,7 +1997,10 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let p = rc.p;
     // One memo for the scalar code (pixel starts, the same path for most pixels) and one
     // for the lanes (jumps at scattered indices), so that the lanes do not evict the path.
-    let (mut memo, mut lane_memo) = (JumpMemo::new(), JumpMemo::new());
+    // The lanes' has 4096 slots: with 512, 1e50's lanes (a dip every ~100 of 86 614 indices)
+    // missed often enough that memo lookups were 10 % of its render; 16 384 gained nothing
+    // more and cost the small views their clearing per row.
+    let (mut memo, mut lane_memo) = (JumpMemo::new(), JumpMemo::with_slots(12));
     let spec = &p.spec;
     let mut m64 = f64_machine(spec, p.c_f64);
     let zero = Cx::<f64>::zero(&());
