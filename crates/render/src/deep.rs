@@ -892,13 +892,15 @@ impl WithScheme for Rows<'_, '_> {
     type Output = u64;
     fn run<S: Scheme>(self) -> u64 {
         let (p, rc, totals) = (self.p, self.rc, self.totals);
+        // The jump memos live as long as a rayon job (several rows of one thread): their
+        // answers hold for every pixel, and a memo warm from the row before misses less.
         self.rows
             .into_par_iter()
-            .map(|(row, counts, smooth)| {
+            .map_init(Memos::new, |memos, (row, counts, smooth)| {
                 if p.opts.engine == Engine::Mpfr {
                     mpfr_row::<S>(p, row as u32, counts, smooth)
                 } else {
-                    deep_row::<S>(rc, row as u32, counts, smooth, totals)
+                    deep_row::<S>(rc, row as u32, counts, smooth, totals, memos)
                 }
             })
             .sum()
@@ -1051,6 +1053,25 @@ fn find_jump<R: Num>(
         }
     }
     Some(Jump::Tree(tab.entry(l, m)?))
+}
+
+/// The jump memos of one thread's rows: one for the scalar code (pixel starts, the same path
+/// for most pixels) and one for the lanes (jumps at scattered indices), so that the lanes do
+/// not evict the path. The lanes' has 4096 slots: with 512, 1e50's lanes (a dip every ~100
+/// of 86 614 indices) missed often enough that memo lookups were 10 % of its render. Larger
+/// (2048 and 16 384 slots) was 4–15 % slower on every bench view: the memos left the caches.
+struct Memos<'a> {
+    scalar: JumpMemo<'a>,
+    lanes: JumpMemo<'a>,
+}
+
+impl Memos<'_> {
+    fn new() -> Self {
+        Memos {
+            scalar: JumpMemo::new(),
+            lanes: JumpMemo::with_slots(12),
+        }
+    }
 }
 
 /// [`find_jump`]'s answers for `f64` deltas, remembered per index for the interval of `|δ|²`
@@ -1565,23 +1586,24 @@ fn finish<S: Scheme>(
     }
 }
 
-fn deep_row<S: Scheme>(
-    rc: &RowCtx,
+fn deep_row<'a, S: Scheme>(
+    rc: &RowCtx<'a>,
     row: u32,
     counts: &mut [u32],
     smooth: &mut [f32],
     totals: &Totals,
+    memos: &mut Memos<'a>,
 ) -> u64 {
     match crate::engine::KernelChoice::select(crate::Isa::Auto) {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX-512F.
         crate::engine::KernelChoice::Avx512 => unsafe {
-            deep_row_avx512::<S>(rc, row, counts, smooth, totals)
+            deep_row_avx512::<S>(rc, row, counts, smooth, totals, memos)
         },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX2.
         crate::engine::KernelChoice::Avx2 => unsafe {
-            deep_row_avx2::<S>(rc, row, counts, smooth, totals)
+            deep_row_avx2::<S>(rc, row, counts, smooth, totals, memos)
         },
         crate::engine::KernelChoice::Portable => deep_row_lanes::<S, crate::lanes::Lanes<4>>(
             rc,
@@ -1590,6 +1612,7 @@ fn deep_row<S: Scheme>(
             smooth,
             totals,
             plain_steps::<S, _>,
+            memos,
         ),
     }
 }
@@ -1600,12 +1623,13 @@ macro_rules! lane_kernel {
     ($name:ident, $feature:literal, $lanes:ty) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feature)]
-        fn $name<S: Scheme>(
-            rc: &RowCtx,
+        fn $name<'a, S: Scheme>(
+            rc: &RowCtx<'a>,
             row: u32,
             counts: &mut [u32],
             smooth: &mut [f32],
             totals: &Totals,
+            memos: &mut Memos<'a>,
         ) -> u64 {
             #[target_feature(enable = $feature)]
             #[inline(never)]
@@ -1621,7 +1645,7 @@ macro_rules! lane_kernel {
             // (The closure has this function's target features, so it may call `plain`.)
             let plain: PlainSteps<$lanes> =
                 |t, vm, st, done, tried| plain::<S>(t, vm, st, done, tried);
-            deep_row_lanes::<S, $lanes>(rc, row, counts, smooth, totals, plain)
+            deep_row_lanes::<S, $lanes>(rc, row, counts, smooth, totals, plain, memos)
         }
     };
 }
@@ -1992,15 +2016,14 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     smooth: &mut [f32],
     totals: &Totals,
     plain: PlainSteps<L>,
+    memos: &mut Memos<'a>,
 ) -> u64 {
     const { assert!(L::LANES <= 8, "at most 8 lanes") };
     let p = rc.p;
-    // One memo for the scalar code (pixel starts, the same path for most pixels) and one
-    // for the lanes (jumps at scattered indices), so that the lanes do not evict the path.
-    // The lanes' has 4096 slots: with 512, 1e50's lanes (a dip every ~100 of 86 614 indices)
-    // missed often enough that memo lookups were 10 % of its render; 16 384 gained nothing
-    // more and cost the small views their clearing per row.
-    let (mut memo, mut lane_memo) = (JumpMemo::new(), JumpMemo::with_slots(12));
+    let Memos {
+        scalar: memo,
+        lanes: lane_memo,
+    } = memos;
     let spec = &p.spec;
     let mut m64 = f64_machine(spec, p.c_f64);
     let zero = Cx::<f64>::zero(&());
@@ -2105,14 +2128,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     }
                     None => break,
                 };
-                let e = drive::<S>(
-                    rc,
-                    &mut slot.px,
-                    &mut lm.d64,
-                    &mut lm.dfx,
-                    vector,
-                    &mut memo,
-                );
+                let e = drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector, memo);
                 if matches!(e, Exit::Handoff) {
                     let px = &slot.px;
                     delta = Cx::new(
@@ -2484,6 +2500,7 @@ mod tests {
                     &mut smooth,
                     &totals,
                     plain_steps::<Picard, L>,
+                    &mut Memos::new(),
                 );
                 all.extend_from_slice(&counts);
                 bits.extend(smooth.iter().map(|v| v.to_bits()));
