@@ -1698,9 +1698,9 @@ mod tests {
                 );
                 // The lookup takes the longest entry whose rung and all below it pass.
                 for limit in [0.0, 1e-12, 1e-6, 1.0] {
-                    let level = t.lookup_level(m, len, |r| r.r2_f64 > limit && r.x2_max < 1e9);
+                    let ok = |r: &Rung| r.r2_f64 > limit && r.x2_max < 1e9;
+                    let level = t.lookup_level(m, len, ok);
                     for end in [len, m + 5, m + 9] {
-                        let ok = |r: &Rung| r.r2_f64 > limit && r.x2_max < 1e9;
                         assert_eq!(
                             t.lookup_level_bisect(m, end, ok),
                             t.lookup_level(m, end, ok),

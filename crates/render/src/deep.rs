@@ -1055,9 +1055,9 @@ fn find_jump<R: Num>(
     Some(Jump::Tree(tab.entry(l, m)?))
 }
 
-/// The jump memos of one thread's rows: one for the scalar code (pixel starts, the same path
-/// for most pixels) and one for the lanes (jumps at scattered indices), so that the lanes do
-/// not evict the path. The lanes' has 4096 slots: with 512, 1e50's lanes (a dip every ~100
+/// The jump memos of the rows of one rayon job (`map_init`, all on one thread): one for the
+/// scalar code (pixel starts, the same path for most pixels) and one for the lanes (jumps at
+/// scattered indices), so that the lanes do not evict the path. The lanes' has 4096 slots: with 512, 1e50's lanes (a dip every ~100
 /// of 86 614 indices) missed often enough that memo lookups were 10 % of its render. Larger
 /// (2048 and 16 384 slots) was 4–15 % slower on every bench view: the memos left the caches.
 struct Memos<'a> {
