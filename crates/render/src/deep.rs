@@ -259,7 +259,7 @@ impl TableBudget {
     }
 }
 
-/// The per-index bounds the vector lanes test every step, in one 16-byte load.
+/// The per-index bounds the vector lanes test every step.
 #[derive(Clone, Copy, Debug)]
 struct LaneKey {
     /// The larger `r²` of the tree entry of `2^VECTOR_JUMP_LEVEL` steps (where one starts)
@@ -270,6 +270,10 @@ struct LaneKey {
     /// lanes skip those tests (the `n² − 1` points of Ishikawa's `F` cost a quarter of its
     /// step) while every lane is below it.
     quiet: f64,
+    /// The settle tube's `|δ|²` here (0 where the reference has none): a lane inside it goes
+    /// to scalar code, which settles the pixel by the same test. Tested every step, so where
+    /// a pixel settles is its own, not where a neighbour's event ended the lanes' run.
+    tube: f64,
 }
 
 /// The `|δ|²` below which `|X + δ − P|² < κ|δ|²` cannot hold for any critical point `P`
@@ -361,34 +365,12 @@ impl RefMaker {
             },
             || beside(&orbit),
         );
-        let j = VECTOR_JUMP_LEVEL;
-        let crit = &self.points[1..];
-        let lane_keys: Vec<LaneKey> = (0..orbit.f64.len())
-            .map(|m| match &table {
-                Some(t) => {
-                    let tree = t.entry(j, m).map_or(0.0, |b| b.r2_f64);
-                    tree.max(t.chain_r2(m, 1 << j))
-                }
-                None => 0.0,
-            })
-            .zip(&orbit.f64)
-            .map(|(r2, s)| LaneKey {
-                r2,
-                quiet: quiet_r2(s.x, crit, self.crit_kappa),
-            })
-            .collect();
-        let long_ahead = (0..lane_keys.len())
-            .map(|m| {
-                let end = (m + (1 << j) + 1).min(lane_keys.len());
-                lane_keys[m..end].iter().map(|k| k.r2).fold(0.0, f64::max)
-            })
-            .collect();
         let settle = if orbit.lasts(self.max_iter) {
             let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
             let cycle = orbit.cycle_start();
             let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs, cycle);
             // A tube only in the last steps (a reference on a repelling cycle, a disc of `c`
-            // with escaping parameters) would only shorten the lanes' runs. (Around a cycle
+            // with escaping parameters) would only cost the lanes its test. (Around a cycle
             // the tube holds for ever, at every index or none.)
             let early = if cycle.is_some() {
                 tube.len()
@@ -403,6 +385,30 @@ impl RefMaker {
         } else {
             Vec::new()
         };
+        let j = VECTOR_JUMP_LEVEL;
+        let crit = &self.points[1..];
+        let lane_keys: Vec<LaneKey> = (0..orbit.f64.len())
+            .map(|m| match &table {
+                Some(t) => {
+                    let tree = t.entry(j, m).map_or(0.0, |b| b.r2_f64);
+                    tree.max(t.chain_r2(m, 1 << j))
+                }
+                None => 0.0,
+            })
+            .zip(&orbit.f64)
+            .enumerate()
+            .map(|(m, (r2, s))| LaneKey {
+                r2,
+                quiet: quiet_r2(s.x, crit, self.crit_kappa),
+                tube: settle.get(m).copied().unwrap_or(0.0),
+            })
+            .collect();
+        let long_ahead = (0..lane_keys.len())
+            .map(|m| {
+                let end = (m + (1 << j) + 1).min(lane_keys.len());
+                lane_keys[m..end].iter().map(|k| k.r2).fold(0.0, f64::max)
+            })
+            .collect();
         let quiet_x2 = orbit
             .f64
             .iter()
@@ -432,7 +438,8 @@ impl RefMaker {
     }
 }
 
-/// Plain steps between two settle tests of a vector lane, where its reference has a tube.
+/// A reference's settle tube is kept only if it starts at least this many steps before the
+/// reference's end.
 const SETTLE_RUN: usize = 64;
 
 /// `|X − P|²` beyond which an `Fx` delta (`|δ|² < 1e-240`) cannot bring the pixel near `P`.
@@ -1713,8 +1720,9 @@ struct LaneTests<'a, L: Simd> {
     tau: L,
     main_is_critical: bool,
     max_iter: u32,
-    /// The longest run (see `deep_row_lanes`).
-    run_cap: usize,
+    /// Whether some lane's reference (or the main one, which lanes rebase onto) has a settle
+    /// tube: only then do the lanes test [`LaneKey::tube`].
+    tubes: bool,
 }
 
 /// Where the lanes are: their reference, index and limits, kept across the lane loop's runs
@@ -1732,7 +1740,7 @@ struct LaneState<'a> {
     /// reference's end) where scalar code would choose it, or go round a cyclic reference; a
     /// pixel that a critical point would take goes to scalar code.
     wraps: u64,
-    /// The steps before the first lane reaches its limit (or the settle test is due).
+    /// The steps before the first lane reaches its limit.
     run_len: usize,
     /// Lane `i` is at index `done + off[i]` of its reference (wrapping: after a rebase the
     /// offset is negative) and reads it at `cur[i] + done`; jumps add to both. Only the sums
@@ -1778,14 +1786,10 @@ fn lane_limit(len: usize, m: usize, iters: usize) -> (usize, bool) {
 }
 
 impl<'a, L: Simd> LaneTests<'a, L> {
-    /// The steps before the first lane reaches its limit (or the settle test is due).
+    /// The steps before the first lane reaches its limit.
     #[inline(always)]
     fn shortest(&self, left: &[usize; 8]) -> usize {
-        (0..L::LANES)
-            .map(|i| left[i])
-            .min()
-            .unwrap_or(0)
-            .min(self.run_cap)
+        (0..L::LANES).map(|i| left[i]).min().unwrap_or(0)
     }
 
     /// After some lanes' pointers moved (a jump, a rebase, a cycle): idle lanes read what the
@@ -1869,6 +1873,10 @@ impl<'a, L: Simd> LaneTests<'a, L> {
             None => (x, nx),
         };
         let rebase = t0.lt_mask(&nd) & !t0.lt_mask(&self.floor0) & self.active;
+        if self.tubes {
+            let tube = L::from_fn(|i| key(i).tube);
+            event |= nd.lt_mask(&tube);
+        }
         let mut crit_lim = nd;
         if let Some(tau) = &self.crit_tau {
             crit_lim.mul_assign(tau);
@@ -2092,14 +2100,8 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     // A wrapping lane's reference's cycle (`ReferenceOrbit::cycle`): at its last index the
     // lane goes back `p` indices with the same delta instead of rebasing.
     let cycle_of = |j: usize| p.reference(j).orbit.cycle;
-    // Lanes are tested against their reference's settle tube where a run ends, so with a
-    // main reference that has one (interior-centred views, Julia views) runs are kept short.
-    let main_settle = &p.reference(0).settle;
-    let run_cap = if main_settle.is_empty() {
-        usize::MAX
-    } else {
-        SETTLE_RUN
-    };
+    // Lanes rebase onto the main start within a run, so its reference's tube counts for all.
+    let main_tube = !p.reference(0).settle.is_empty();
     // Lanes whose pixel must go (back) to scalar code: all, at first.
     let mut pending: u64 = (1u64 << lanes) - 1;
     loop {
@@ -2186,7 +2188,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             tau: tau_v,
             main_is_critical: p.main_is_critical,
             max_iter,
-            run_cap,
+            tubes: main_tube
+                || (0..lanes)
+                    .any(|i| active >> i & 1 == 1 && !p.reference(st.jrefs[i]).settle.is_empty()),
         };
         // Plain steps until some lane reaches a limit (known in advance) or raises an event.
         st.run_len = tests.shortest(&st.left);
@@ -2366,12 +2370,6 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             if st.left[i] == 0 {
                 pending |= 1 << i;
             }
-            // Inside the tube: scalar code settles the pixel (it makes the same test).
-            let tube = &p.reference(px.j).settle;
-            let di = Cx::new(delta.re.lane(i), delta.im.lane(i));
-            if !tube.is_empty() && norm(&di) < tube[ms[i]] {
-                pending |= 1 << i;
-            }
         }
     }
     for (a, b) in [
@@ -2467,16 +2465,73 @@ mod tests {
         assert!(std::ptr::eq(r, again));
     }
 
-    /// Every pixel's path is its own: the counts, smooth values, plain steps and jumps of
-    /// every row are the same with 1, 2, 4 and 8 lanes (so the AVX2 and AVX-512 kernels give
-    /// the same image). Lanes meet each other's events at the ends of shared runs; once a
-    /// neighbour's escape sent lanes with a rebase due to scalar code, where they took a
-    /// short jump that a lane would have stepped (a pixel of 1e50 ended 61 iterations apart
-    /// with 8 lanes). A minibrot view, where rebases and escapes are frequent.
+    /// Renders `spec` row by row with 1, 2, 4 and 8 lanes and requires the same counts,
+    /// smooth-value bits, plain steps and BLA jumps from each (so the AVX2 and AVX-512 kernels
+    /// give the same image), in a view whose counts vary and whose pixels step and jump.
+    fn lanes_agree<S: Scheme>(name: &str, spec: &RenderSpec) -> (Prepared, u64) {
+        use crate::lanes::Lanes;
+        let p = Prepared::new(spec, DeepOptions::default(), 1 << 30, None).unwrap();
+        let rc = RowCtx::new(&p, None);
+        let (w, h) = (spec.view.width as usize, spec.view.height);
+        // Counts, smooth-value bits, plain steps, jumps, pixels settled early.
+        type Image = (Vec<u32>, Vec<u32>, u64, u64, u64);
+        fn image<S: Scheme, L: Simd>(rc: &RowCtx, w: usize, h: u32) -> Image {
+            let totals = Totals::default();
+            let (mut counts, mut smooth) = (vec![0u32; w], vec![0f32; w]);
+            let (mut all, mut bits, mut steps) = (Vec::new(), Vec::new(), 0);
+            for row in 0..h {
+                steps += deep_row_lanes::<S, L>(
+                    rc,
+                    row,
+                    &mut counts,
+                    &mut smooth,
+                    &totals,
+                    plain_steps::<S, L>,
+                    &mut Memos::new(),
+                );
+                all.extend_from_slice(&counts);
+                bits.extend(smooth.iter().map(|v| v.to_bits()));
+            }
+            let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+            (
+                all,
+                bits,
+                steps,
+                load(&totals.bla_jumps),
+                load(&totals.settled),
+            )
+        }
+        let one = image::<S, Lanes<1>>(&rc, w, h);
+        for (n, other) in [
+            (2, image::<S, Lanes<2>>(&rc, w, h)),
+            (4, image::<S, Lanes<4>>(&rc, w, h)),
+            (8, image::<S, Lanes<8>>(&rc, w, h)),
+        ] {
+            let differ = one.0.iter().zip(&other.0).filter(|(a, b)| a != b).count();
+            let smooth = one.1.iter().zip(&other.1).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                (differ, smooth, other.2, other.3),
+                (0, 0, one.2, one.3),
+                "{name}: {n} lanes against 1: differing counts, smooth values; steps, jumps"
+            );
+        }
+        // (Not vacuous: the counts vary, and the pixels step and jump.)
+        let (lo, hi) = (one.0.iter().min().unwrap(), one.0.iter().max().unwrap());
+        eprintln!(
+            "{name}: counts {lo}..{hi}, {} steps, {} jumps, {} settled",
+            one.2, one.3, one.4
+        );
+        assert!(hi > lo && one.2 > 0 && one.3 > 0, "{name}");
+        (p, one.4)
+    }
+
+    /// Every pixel's path is its own, whatever its lane neighbours do. Lanes meet each other's
+    /// events at the ends of shared runs; once a neighbour's escape sent lanes with a rebase
+    /// due to scalar code, where they took a short jump that a lane would have stepped (a
+    /// pixel of 1e50 ended 61 iterations apart with 8 lanes). A Picard minibrot view, where
+    /// rebases and escapes are frequent.
     #[test]
     fn a_pixel_does_not_depend_on_its_lane_neighbours() {
-        use crate::lanes::Lanes;
-        use jungck_core::scheme::Picard;
         let spec = test_spec(
             SchemeKind::Picard,
             "1",
@@ -2485,46 +2540,51 @@ mod tests {
             (48, 27),
             4036,
         );
-        let p = Prepared::new(&spec, DeepOptions::default(), 1 << 30, None).unwrap();
-        let rc = RowCtx::new(&p, None);
-        let (w, h) = (spec.view.width as usize, spec.view.height);
-        fn image<L: Simd>(rc: &RowCtx, w: usize, h: u32) -> (Vec<u32>, Vec<u32>, u64, u64) {
-            let totals = Totals::default();
-            let (mut counts, mut smooth) = (vec![0u32; w], vec![0f32; w]);
-            let (mut all, mut bits, mut steps) = (Vec::new(), Vec::new(), 0);
-            for row in 0..h {
-                steps += deep_row_lanes::<Picard, L>(
-                    rc,
-                    row,
-                    &mut counts,
-                    &mut smooth,
-                    &totals,
-                    plain_steps::<Picard, L>,
-                    &mut Memos::new(),
-                );
-                all.extend_from_slice(&counts);
-                bits.extend(smooth.iter().map(|v| v.to_bits()));
-            }
-            (all, bits, steps, totals.bla_jumps.load(Ordering::Relaxed))
-        }
-        let one = image::<Lanes<1>>(&rc, w, h);
-        for (n, other) in [
-            (2, image::<Lanes<2>>(&rc, w, h)),
-            (4, image::<Lanes<4>>(&rc, w, h)),
-            (8, image::<Lanes<8>>(&rc, w, h)),
-        ] {
-            let differ = one.0.iter().zip(&other.0).filter(|(a, b)| a != b).count();
-            let smooth = one.1.iter().zip(&other.1).filter(|(a, b)| a != b).count();
-            assert_eq!(
-                (differ, smooth, other.2, other.3),
-                (0, 0, one.2, one.3),
-                "{n} lanes against 1: differing counts, smooth values; steps, jumps"
-            );
-        }
-        // (Not vacuous: the counts vary, and the pixels step and jump.)
-        let (lo, hi) = (one.0.iter().min().unwrap(), one.0.iter().max().unwrap());
-        eprintln!("counts {lo}..{hi}, {} steps, {} jumps", one.2, one.3);
-        assert!(hi > lo && one.2 > 0 && one.3 > 0);
+        lanes_agree::<jungck_core::scheme::Picard>("picard 2e-14", &spec);
+    }
+
+    /// The same with rebases onto a critical point's reference: Mann's `F` (α = 0.6) near its
+    /// boundary at 1e-30 (a point found by bisecting the MPFR count between 0 and −3+5i),
+    /// where the pixels rebase onto the reference started at −1/3.
+    #[test]
+    fn lanes_agree_where_pixels_rebase_onto_a_critical_point() {
+        let spec = test_spec(
+            SchemeKind::Mann,
+            "0.6",
+            "-1.0687800045832819911801794111406253594339+1.7813000076388033186336323519010422657231i",
+            "1e-30",
+            (48, 27),
+            3000,
+        );
+        let (p, _) = lanes_agree::<jungck_core::scheme::Mann>("mann 1e-30", &spec);
+        assert!(
+            p.refs[1].get().is_some(),
+            "the critical point's reference was used"
+        );
+    }
+
+    /// The same on a Julia view whose interior pixels settle in a tube around the attracting
+    /// cycle (a test made where a lane's run ends, so its timing depends on the neighbours;
+    /// its result must not): Ishikawa α = 0.6, β = 0.3, c = −0.4+0.6i at 1e-30 around its
+    /// repelling fixed point.
+    #[test]
+    fn lanes_agree_on_a_julia_view_with_settling_pixels() {
+        let d = |s: &str| s.parse::<jungck_core::Decimal>().unwrap();
+        let mut spec = test_spec(
+            SchemeKind::Picard,
+            "1",
+            "1.37595385170901173089714131796623876895938702-0.342483795709889482750282829524504814826410799i",
+            "1e-30",
+            (48, 27),
+            3000,
+        );
+        spec.params =
+            SchemeParams::new(SchemeKind::Ishikawa, 2, d("0.6"), d("0.3"), d("1")).unwrap();
+        spec.plane = Plane::Julia {
+            c: "-0.4+0.6i".parse().unwrap(),
+        };
+        let (_, settled) = lanes_agree::<jungck_core::scheme::Ishikawa>("julia 1e-30", &spec);
+        assert!(settled > 0, "no pixel settled early");
     }
 
     /// The memo answers exactly as `find_jump` at every index, for `|δ|²` on, just below and
