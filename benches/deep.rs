@@ -34,12 +34,15 @@ fn spec(kind: SchemeKind, center: &str, radius: &str, w: u32, h: u32, it: u32) -
     common::spec(&params, common::mandel(), center, radius, w, h, it)
 }
 
-fn run(s: &RenderSpec, engine: Engine) -> u64 {
-    let opts = DeepOptions {
+fn run(s: &RenderSpec, opts: DeepOptions) -> u64 {
+    render_deep(black_box(s), opts, LIMIT).unwrap().0.iterations
+}
+
+fn engine(engine: Engine) -> DeepOptions {
+    DeepOptions {
         engine,
         ..DeepOptions::default()
-    };
-    render_deep(black_box(s), opts, LIMIT).unwrap().0.iterations
+    }
 }
 
 /// The `4e533` location of `../shared/bench-locations` with every digit of its centre (copied:
@@ -79,8 +82,10 @@ fn deep_vs_mpfr(c: &mut Criterion) {
     ] {
         let s = spec(SchemeKind::Ishikawa, center, "1e-40", 32, 24, 2000);
         for e in [Engine::Perturbation, Engine::Mpfr] {
-            g.throughput(Throughput::Elements(run(&s, e).max(1)));
-            g.bench_function(format!("{view}/{}", e.name()), |b| b.iter(|| run(&s, e)));
+            g.throughput(Throughput::Elements(run(&s, engine(e)).max(1)));
+            g.bench_function(format!("{view}/{}", e.name()), |b| {
+                b.iter(|| run(&s, engine(e)))
+            });
         }
     }
     g.finish();
@@ -125,18 +130,28 @@ fn perturbation_rate(c: &mut Criterion) {
     let mut g = c.benchmark_group("perturbation_rate_1_thread");
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     for kind in [SchemeKind::Picard, SchemeKind::Ishikawa] {
-        // Inside the set near c = i at 1e-20: every pixel runs max_iter plain steps.
+        // Inside the set near c = i at 1e-20: every pixel runs max_iter plain steps, with
+        // settling off (on, every pixel settles at its first step: from 2026-12-17 to
+        // 2026-12-21 this bench timed 0 steps, and printed a rate of 0).
         let center = if kind == SchemeKind::Picard {
             "-0.1+0.75i"
         } else {
             "0+1i"
         };
         let s = spec(kind, center, "1e-20", 64, 48, 4000);
-        let steps = pool.install(|| run(&s, Engine::Perturbation));
+        let opts = DeepOptions {
+            settle: false,
+            ..engine(Engine::Perturbation)
+        };
+        let steps = pool.install(|| run(&s, opts));
+        let all = u64::from(s.view.width * s.view.height * s.max_iter);
+        assert!(
+            steps * 10 >= all * 9,
+            "{}: {steps} of {all} steps: the view no longer measures plain steps",
+            kind.name()
+        );
         g.throughput(Throughput::Elements(steps));
-        g.bench_function(kind.name(), |b| {
-            b.iter(|| pool.install(|| run(&s, Engine::Perturbation)))
-        });
+        g.bench_function(kind.name(), |b| b.iter(|| pool.install(|| run(&s, opts))));
     }
     g.finish();
 }

@@ -119,6 +119,10 @@ pub struct RunArgs {
     /// every pixel then runs from iteration 0 (slower, for comparisons).
     #[arg(long)]
     pub no_series: bool,
+    /// Deep engines: do not settle interior pixels inside their reference's proven tube; they
+    /// step to max_iter instead (the same counts, slower: for measuring the step rate).
+    #[arg(long)]
+    pub no_settle: bool,
     /// After the render, recompute N pixels, sampled uniformly from the image, in direct
     /// per-pixel MPFR and print how many agree, listing the ones that differ. The sample is
     /// the same for every engine; it costs N MPFR pixels (--engine mpfr's speed).
@@ -510,6 +514,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
                 .bla_epsilon
                 .unwrap_or(DeepOptions::default().bla_epsilon),
             series: !run.no_series,
+            settle: !run.no_settle,
             ..DeepOptions::default()
         };
         if run.verbose {

@@ -119,6 +119,10 @@ pub struct DeepOptions {
     /// BLA: start every pixel where the view's common start ends, computed once as a series
     /// in the pixel's offset ([`crate::start`]); off, every pixel runs from iteration 0.
     pub series: bool,
+    /// Settle a pixel as interior once it is inside its reference's proven tube
+    /// ([`settle_radii`]); off, interior pixels step to max_iter (the counts are the same:
+    /// for measuring the step rate on an interior view, where every pixel settles at once).
+    pub settle: bool,
 }
 
 impl Default for DeepOptions {
@@ -130,6 +134,7 @@ impl Default for DeepOptions {
             glitch_tolerance: 1e-3,
             critical_references: true,
             series: true,
+            settle: true,
         }
     }
 }
@@ -325,6 +330,8 @@ struct RefMaker {
     crit_kappa: f64,
     /// What the tables may take.
     budget: TableBudget,
+    /// Whether references get settle tubes ([`DeepOptions::settle`]).
+    settle: bool,
 }
 
 impl RefMaker {
@@ -365,7 +372,7 @@ impl RefMaker {
             },
             || beside(&orbit),
         );
-        let settle = if orbit.lasts(self.max_iter) {
+        let settle = if self.settle && orbit.lasts(self.max_iter) {
             let xs: Vec<Cx<f64>> = orbit.f64.iter().map(|s| s.x).collect();
             let cycle = orbit.cycle_start();
             let tube = settle_radii(&self.params, self.c_f64, self.dc_max, &xs, cycle);
@@ -643,6 +650,7 @@ impl Prepared {
                 opts.glitch_tolerance * opts.glitch_tolerance
             },
             budget: TableBudget::default(),
+            settle: opts.settle,
         };
         // The main orbit at its real length; the critical points' ones (built when a pixel
         // first needs one) still at max_iter.
@@ -2585,6 +2593,38 @@ mod tests {
         };
         let (_, settled) = lanes_agree::<jungck_core::scheme::Ishikawa>("julia 1e-30", &spec);
         assert!(settled > 0, "no pixel settled early");
+    }
+
+    /// `settle: false` leaves the counts as they are and makes every interior pixel step to
+    /// max_iter: on this all-interior view (the step-rate bench's) every pixel settles at its
+    /// first step otherwise.
+    #[test]
+    fn settling_off_gives_the_same_counts_from_every_step() {
+        let spec = test_spec(SchemeKind::Picard, "1", "-0.1+0.75i", "1e-20", (8, 6), 500);
+        let pixels = 8 * 6;
+        for engine in [Engine::Perturbation, Engine::Bla] {
+            let on = DeepOptions {
+                engine,
+                ..DeepOptions::default()
+            };
+            let off = DeepOptions {
+                settle: false,
+                ..on
+            };
+            let (a, sa) = render_deep(&spec, on, 1 << 30).unwrap();
+            let (b, sb) = render_deep(&spec, off, 1 << 30).unwrap();
+            assert_eq!(a.counts, vec![500; pixels], "{engine:?}: all interior");
+            assert_eq!(b.counts, a.counts, "{engine:?}");
+            assert_eq!(
+                (sa.settled_pixels, a.iterations),
+                (pixels as u64, 0),
+                "{engine:?}"
+            );
+            assert_eq!(sb.settled_pixels, 0, "{engine:?}");
+            // (BLA: the common start's series steps, then steps and jumps.)
+            let stepped = b.iterations + sb.bla_steps + u64::from(sb.series_steps) * pixels as u64;
+            assert_eq!(stepped, 500 * pixels as u64, "{engine:?}: steps and jumps");
+        }
     }
 
     /// The memo answers exactly as `find_jump` at every index, for `|δ|²` on, just below and
