@@ -1725,6 +1725,7 @@ struct LaneTests<'a, L: Simd> {
     /// Pauldelbrot's `τ²`, whether its start is a critical point, and the iteration limit.
     main_orbit: &'a [RefStep<f64>],
     main_keys: &'a [LaneKey],
+    main_cycle: Option<(usize, usize)>,
     tau: L,
     main_is_critical: bool,
     max_iter: u32,
@@ -1736,9 +1737,12 @@ struct LaneTests<'a, L: Simd> {
 /// Where the lanes are: their reference, index and limits, kept across the lane loop's runs
 /// and updated by it and by [`plain_steps`] (which rebases lanes itself).
 struct LaneState<'a> {
-    /// Per lane: its reference, that reference's table (if BLA is on).
+    /// Per lane: its reference, that reference's table (if BLA is on), and its cycle
+    /// (`ReferenceOrbit::cycle`) with its length.
     jrefs: [usize; 8],
     tables: [Option<&'a BlaTable>; 8],
+    cycles: [Option<(usize, usize)>; 8],
+    lens: [usize; 8],
     /// The main reference's table (if BLA is on).
     main_table: Option<&'a BlaTable>,
     /// Per lane: steps left before a reference end or max_iter, from the run's start.
@@ -1812,6 +1816,38 @@ impl<'a, L: Simd> LaneTests<'a, L> {
         st.run_len = self.shortest(&st.left);
     }
 
+    /// The lanes at the last index of a run that only wrap round a cyclic reference there
+    /// (`done + 1 == run_len`): a lane at its reference's last index (`wraps`, `left` used
+    /// up) whose reference repeats. Any other lane at that index ends the run (its rebase
+    /// or critical point is the lane loop's).
+    #[inline(always)]
+    fn ending(&self, st: &LaneState<'_>) -> (u64, u64) {
+        let ended = (0..L::LANES)
+            .filter(|&i| st.wraps >> i & 1 == 1 && st.left[i] == st.run_len)
+            .fold(0u64, |e, i| e | 1 << i)
+            & self.active;
+        let cycling = (0..L::LANES)
+            .filter(|&i| ended >> i & 1 == 1 && st.cycles[i].is_some())
+            .fold(0u64, |e, i| e | 1 << i);
+        (ended, cycling)
+    }
+
+    /// Round the cycle for the lanes in `cycling` at `done`: `X_L = X_s` bit for bit, so the
+    /// delta goes on from index `s`, `p` entries back, unchanged. Returns the lanes' `X`.
+    #[inline(always)]
+    fn go_round(&self, st: &mut LaneState<'_>, cycling: u64, done: usize) -> Cx<L> {
+        for i in (0..L::LANES).filter(|i| cycling >> i & 1 == 1) {
+            let (s, per) = st.cycles[i].expect("a cyclic reference");
+            st.off[i] = st.off[i].wrapping_sub(per);
+            st.cur[i] = st.cur[i].wrapping_sub(per);
+            st.cur_key[i] = st.cur_key[i].wrapping_sub(per);
+            let iters = st.budget(i, self.max_iter, done);
+            st.limit(i, st.lens[i], s, iters, done);
+        }
+        self.moved(st);
+        gather_x(&st.cur, done)
+    }
+
     /// Zhuoran's rebase of the lanes in `rebase` onto the main reference's start at `done`
     /// steps into the run, as scalar code would do it here (`pr`: the probe there): no
     /// critical point is nearer than the reference (else the lane would have raised an
@@ -1839,6 +1875,8 @@ impl<'a, L: Simd> LaneTests<'a, L> {
             st.cur_key[i] = self.main_keys.as_ptr().wrapping_sub(done);
             st.jrefs[i] = 0;
             st.tables[i] = st.main_table;
+            st.cycles[i] = self.main_cycle;
+            st.lens[i] = self.main_orbit.len();
             // Steps left: to the reference's end or to max_iter, whichever is first.
             let iters = st.budget(i, self.max_iter, done);
             st.limit(i, self.main_orbit.len(), 0, iters, done);
@@ -1972,14 +2010,43 @@ fn plain_steps<S: Scheme, L: Simd>(
     m.delta().norm_sqr_into(&mut nd);
     let mut pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, tried);
     let mut below = 0;
-    while at + 1 < st.run_len {
-        if pr.event | pr.bla | pr.rebase != 0 {
-            if pr.event != 0 || pr.bla & !pr.rebase != 0 {
-                break;
+    'run: loop {
+        // (The hot loop: kept free of the last index's tests below.)
+        while at + 1 < st.run_len {
+            if pr.event | pr.bla | pr.rebase != 0 {
+                if pr.event != 0 || pr.bla & !pr.rebase != 0 {
+                    break 'run;
+                }
+                let mut d = *m.delta();
+                pr.xr = t.rebase(st, &mut d, &pr, pr.rebase, at);
+                m.set_delta(&d);
             }
+            (nd, below) = t.step::<S>(&mut m, pr.xr, &st.cur, at);
+            at += 1;
+            if below != 0 || at == st.run_len {
+                break 'run;
+            }
+            pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, 0);
+        }
+        // The run's last index. Lanes that only go round a cyclic reference here stay, as
+        // the lane loop would take them round (their jump lookups wait for index `s`); any
+        // other lane that reaches its limit here, an event or a jump is the lane loop's.
+        let (ended, cycling) = t.ending(st);
+        if cycling == 0 || ended & !cycling != 0 {
+            break;
+        }
+        if pr.event != 0 || pr.bla & !pr.rebase & !cycling != 0 {
+            break;
+        }
+        if pr.rebase != 0 {
             let mut d = *m.delta();
             pr.xr = t.rebase(st, &mut d, &pr, pr.rebase, at);
             m.set_delta(&d);
+        }
+        // (A lane that rebased here left the cycle.)
+        let cycling = cycling & !pr.rebase;
+        if cycling != 0 {
+            pr.xr = t.go_round(st, cycling, at);
         }
         (nd, below) = t.step::<S>(&mut m, pr.xr, &st.cur, at);
         at += 1;
@@ -2094,6 +2161,8 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let mut st = LaneState {
         jrefs: [0; 8],
         tables: [None; 8],
+        cycles: [None; 8],
+        lens: [main_orbit.len(); 8],
         main_table: table_of(0),
         left: [usize::MAX; 8],
         wraps: 0,
@@ -2153,6 +2222,8 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     ms[i] = px.m;
                     st.jrefs[i] = px.j;
                     st.tables[i] = table_of(px.j);
+                    st.cycles[i] = cycle_of(px.j);
+                    st.lens[i] = p.reference(px.j).orbit.f64.len();
                     guards[i] = BlaTable::jump_guard(px.bail_sq, p.opts.bla_epsilon);
                     orbits[i] = &p.reference(px.j).orbit.f64;
                     keys[i] = &p.reference(px.j).lane_keys;
@@ -2193,6 +2264,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             first,
             main_orbit,
             main_keys,
+            main_cycle: cycle_of(0),
             tau: tau_v,
             main_is_critical: p.main_is_critical,
             max_iter,
@@ -2249,14 +2321,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             if done + 1 == st.run_len {
                 // Wrapping lanes at their reference's last index rebase whatever `|δ|`;
                 // below the start's floor only scalar code can settle the pixel.
-                let ended = (0..lanes)
-                    .filter(|&i| st.wraps >> i & 1 == 1 && st.left[i] == st.run_len)
-                    .fold(0u64, |e, i| e | 1 << i)
-                    & active;
                 // (A cyclic reference's lanes go round instead, below.)
-                cycling = (0..lanes)
-                    .filter(|&i| ended >> i & 1 == 1 && cycle_of(st.jrefs[i]).is_some())
-                    .fold(0u64, |e, i| e | 1 << i);
+                let ended;
+                (ended, cycling) = tests.ending(&st);
                 let ended = ended & !cycling;
                 let mut scalar_end = ended & t0.lt_mask(&floor0);
                 if crit_refs && ended & !scalar_end != 0 {
@@ -2333,18 +2400,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             // round: the same `X`, the same test.)
             let cycling = cycling & !rebase;
             if cycling != 0 {
-                // Round the cycle: `X_L = X_s` bit for bit, so the delta goes on from index
-                // `s`, `p` entries back, unchanged.
-                for i in (0..lanes).filter(|i| cycling >> i & 1 == 1) {
-                    let (s, per) = cycle_of(st.jrefs[i]).expect("a cyclic reference");
-                    st.off[i] = st.off[i].wrapping_sub(per);
-                    st.cur[i] = st.cur[i].wrapping_sub(per);
-                    st.cur_key[i] = st.cur_key[i].wrapping_sub(per);
-                    let len = p.reference(st.jrefs[i]).orbit.f64.len();
-                    st.limit(i, len, s, st.budget(i, max_iter, done), done);
-                }
-                tests.moved(&mut st);
-                xr = gather_x(&st.cur, done);
+                xr = tests.go_round(&mut st, cycling, done);
             }
             let (_, below) = tests.step::<S>(&mut vm, xr, &st.cur, done);
             done += 1;
@@ -2475,10 +2531,15 @@ mod tests {
 
     /// Renders `spec` row by row with 1, 2, 4 and 8 lanes and requires the same counts,
     /// smooth-value bits, plain steps and BLA jumps from each (so the AVX2 and AVX-512 kernels
-    /// give the same image), in a view whose counts vary and whose pixels step and jump.
-    fn lanes_agree<S: Scheme>(name: &str, spec: &RenderSpec) -> (Prepared, u64) {
+    /// give the same image), in a view whose counts vary.
+    /// Returns the jumps and the pixels settled early.
+    fn lanes_agree<S: Scheme>(
+        name: &str,
+        spec: &RenderSpec,
+        o: DeepOptions,
+    ) -> (Prepared, u64, u64) {
         use crate::lanes::Lanes;
-        let p = Prepared::new(spec, DeepOptions::default(), 1 << 30, None).unwrap();
+        let p = Prepared::new(spec, o, 1 << 30, None).unwrap();
         let rc = RowCtx::new(&p, None);
         let (w, h) = (spec.view.width as usize, spec.view.height);
         // Counts, smooth-value bits, plain steps, jumps, pixels settled early.
@@ -2523,14 +2584,14 @@ mod tests {
                 "{name}: {n} lanes against 1: differing counts, smooth values; steps, jumps"
             );
         }
-        // (Not vacuous: the counts vary, and the pixels step and jump.)
+        // (Not vacuous: the counts vary, and the pixels step.)
         let (lo, hi) = (one.0.iter().min().unwrap(), one.0.iter().max().unwrap());
         eprintln!(
             "{name}: counts {lo}..{hi}, {} steps, {} jumps, {} settled",
             one.2, one.3, one.4
         );
-        assert!(hi > lo && one.2 > 0 && one.3 > 0, "{name}");
-        (p, one.4)
+        assert!(hi > lo && one.2 > 0, "{name}");
+        (p, one.3, one.4)
     }
 
     /// Every pixel's path is its own, whatever its lane neighbours do. Lanes meet each other's
@@ -2548,7 +2609,9 @@ mod tests {
             (48, 27),
             4036,
         );
-        lanes_agree::<jungck_core::scheme::Picard>("picard 2e-14", &spec);
+        let o = DeepOptions::default();
+        let (_, jumps, _) = lanes_agree::<jungck_core::scheme::Picard>("picard 2e-14", &spec, o);
+        assert!(jumps > 0);
     }
 
     /// The same with rebases onto a critical point's reference: Mann's `F` (α = 0.6) near its
@@ -2564,7 +2627,9 @@ mod tests {
             (48, 27),
             3000,
         );
-        let (p, _) = lanes_agree::<jungck_core::scheme::Mann>("mann 1e-30", &spec);
+        let o = DeepOptions::default();
+        let (p, jumps, _) = lanes_agree::<jungck_core::scheme::Mann>("mann 1e-30", &spec, o);
+        assert!(jumps > 0);
         assert!(
             p.refs[1].get().is_some(),
             "the critical point's reference was used"
@@ -2591,8 +2656,34 @@ mod tests {
         spec.plane = Plane::Julia {
             c: "-0.4+0.6i".parse().unwrap(),
         };
-        let (_, settled) = lanes_agree::<jungck_core::scheme::Ishikawa>("julia 1e-30", &spec);
+        let o = DeepOptions::default();
+        let (_, _, settled) = lanes_agree::<jungck_core::scheme::Ishikawa>("julia 1e-30", &spec, o);
         assert!(settled > 0, "no pixel settled early");
+    }
+
+    /// The same where lanes go round a cyclic reference (in `plain_steps`, or in the lane
+    /// loop when another lane ends the run there): the basilica's Julia set (c = −1) at its
+    /// fixed point `α`, whose reference repeats after one step, with settling off so that the
+    /// interior pixels go round to max_iter.
+    #[test]
+    fn lanes_agree_going_round_a_cyclic_reference() {
+        let mut spec = test_spec(
+            SchemeKind::Picard,
+            "1",
+            "-0.61803398874989484820458683436563811772030917980576286213544862270526046281890244970720720418939113748475+0i",
+            "1e-30",
+            (48, 27),
+            3000,
+        );
+        spec.plane = Plane::Julia {
+            c: "-1".parse().unwrap(),
+        };
+        let o = DeepOptions {
+            settle: false,
+            ..DeepOptions::default()
+        };
+        let (p, _, _) = lanes_agree::<jungck_core::scheme::Picard>("basilica 1e-30", &spec, o);
+        assert!(p.reference(0).orbit.cycle.is_some(), "a cyclic reference");
     }
 
     /// `settle: false` leaves the counts as they are and makes every interior pixel step to
