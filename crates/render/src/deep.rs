@@ -382,7 +382,7 @@ impl RefMaker {
             let early = if cycle.is_some() {
                 tube.len()
             } else {
-                tube.len().saturating_sub(SETTLE_RUN)
+                tube.len().saturating_sub(TUBE_MIN_LEAD)
             };
             if tube[..early].iter().any(|&v| v > 0.0) {
                 tube
@@ -447,7 +447,7 @@ impl RefMaker {
 
 /// A reference's settle tube is kept only if it starts at least this many steps before the
 /// reference's end.
-const SETTLE_RUN: usize = 64;
+const TUBE_MIN_LEAD: usize = 64;
 
 /// `|X − P|²` beyond which an `Fx` delta (`|δ|² < 1e-240`) cannot bring the pixel near `P`.
 const QUIET_SEP_SQ: f64 = 1e-200;
