@@ -12,6 +12,7 @@ mod common;
 use common::{mandel, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::points::{Class, fixed_points};
+use jungck::mpfr::reference::MIN_CYCLE_STEPS;
 use jungck::render::deep::{DeepError, Prepared, render_deep};
 use jungck::render::{Counts, DeepOptions, Engine, Plane, RenderSpec};
 
@@ -270,9 +271,10 @@ fn julia_interior_pixels_settle_early_and_still_match_mpfr() {
 #[test]
 fn pixels_go_round_a_cyclic_reference_and_match_mpfr() {
     // The basilica (Picard, c = −1) around its repelling fixed point α = (1 − √5)/2: rounded
-    // to the view's precision, α maps to itself exactly, so the reference is one step and a
-    // cycle; the critical point's orbit is the exact 2-cycle 0, −1. Pixels go round them
-    // hundreds of times before they escape or settle, in scalar code and in the lanes.
+    // to the view's precision, α maps to itself exactly, so the reference is a cycle of one
+    // step; the critical point's orbit is the exact 2-cycle 0, −1 (each stored for
+    // `MIN_CYCLE_STEPS` steps round). Pixels go round them before they escape or settle, in
+    // scalar code and in the lanes.
     let p = params(SchemeKind::Picard, 2, "1", "1");
     let c: ComplexDecimal = "-1".parse().unwrap();
     let alpha = "-0.61803398874989484820458683436563811772030917980576286213544862270526046281890244970720720418939113748475+0i";
@@ -280,7 +282,10 @@ fn pixels_go_round_a_cyclic_reference_and_match_mpfr() {
     cross_validate("picard julia c=-1 at the alpha fixed point r=1e-30", &s, 10);
     let (counts, stats) = render_deep(&s, opts(Engine::Bla), LIMIT).unwrap();
     assert!(
-        stats.reference_steps.iter().all(|&l| l <= 4),
+        stats
+            .reference_steps
+            .iter()
+            .all(|&l| l <= MIN_CYCLE_STEPS + 4),
         "{:?}",
         stats.reference_steps
     );
@@ -450,8 +455,8 @@ fn impossible_requests_are_refused_with_the_number() {
 #[test]
 fn tables_fit_the_memory_left_by_the_orbits() {
     // A Julia view's reference: from the repelling fixed point the orbit falls onto an
-    // attracting cycle and ends where it repeats exactly (257 steps; the critical points'
-    // orbits too). Its four orbits are counted at max_iter (~190 kB each) before they are
+    // attracting cycle and ends where it repeats exactly (the critical points' orbits too;
+    // a short cycle is stored several rounds, but never past max_iter). Its four orbits are counted at max_iter (~190 kB each) before they are
     // computed; at the smallest limit that admits them (to 8 KiB) no table fits beside them.
     let s = repelling_julia_view("1e-30", 1000);
     let plain = DeepOptions {
@@ -469,7 +474,7 @@ fn tables_fit_the_memory_left_by_the_orbits() {
         other => panic!("{:?}", other.err()),
     }
     let (skipped, st) = render_deep(&s, plain, small).unwrap();
-    assert!(st.reference_steps[0] < 1000, "{:?}", st.reference_steps);
+    assert!(st.reference_steps[0] <= 1000, "{:?}", st.reference_steps);
     assert_eq!(st.tables_skipped as usize, st.reference_steps.len());
     assert_eq!((st.bla_jumps, st.bla_steps), (0, 0));
     let pert = DeepOptions {

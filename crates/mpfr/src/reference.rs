@@ -26,7 +26,8 @@ pub struct ReferenceOrbit {
     /// `(s, p)` when the MPFR orbit came back exactly to `X_s` at step `s + p`. The orbit then
     /// ends there (`L = s + p`, `X_L = X_s` bit for bit): every later entry would repeat the
     /// one `p` before, so a pixel at index `L` goes on from index `s` with the same delta
-    /// instead of storing max_iter entries.
+    /// instead of storing max_iter entries. `p` is a whole number of rounds of the exact
+    /// period, at least [`MIN_CYCLE_STEPS`] unless max_iter comes first.
     pub cycle: Option<(usize, usize)>,
 }
 
@@ -172,6 +173,12 @@ pub fn reference_orbit_until(
             _ => {}
         }
     }
+    if let Some((s, p)) = cycle {
+        let rounds = repeats(s, p, max_steps);
+        repeat_cycle(&mut f, s, p, rounds);
+        repeat_cycle(&mut x, s, p, rounds);
+        cycle = Some((s, p * rounds));
+    }
     Some(ReferenceOrbit {
         f64: f,
         fx: x,
@@ -179,6 +186,35 @@ pub fn reference_orbit_until(
         bits,
         cycle,
     })
+}
+
+/// A repeating orbit is stored at least this many steps round: a pixel at a cyclic
+/// reference's end goes on from its start `s`, and the lanes leave their hot loop to do it.
+/// Around an exact period of 3 (the rate bench's interior view) with 8 lanes out of phase
+/// that was nearly every step (2.4e8 instead of ~6e8 steps/s).
+pub const MIN_CYCLE_STEPS: usize = 2048;
+
+/// How many rounds of a cycle of period `p` from `s` to store: enough for
+/// [`MIN_CYCLE_STEPS`], without going past `max_steps` (one round always fits: the orbit
+/// came back to `X_s` within them).
+fn repeats(s: usize, p: usize, max_steps: u32) -> usize {
+    let room = (max_steps as usize).saturating_sub(s) / p;
+    MIN_CYCLE_STEPS.div_ceil(p).min(room).max(1)
+}
+
+/// Stores `rounds` rounds of the cycle `(s, p)` that `steps` (ending at `X_{s+p} = X_s`,
+/// stages zero) holds one round of. Every step is a function of `X` alone, so the copies are
+/// what MPFR would compute on, bit for bit, and the last entry is `X_s` again.
+fn repeat_cycle<T: Clone>(steps: &mut Vec<RefStep<T>>, s: usize, p: usize, rounds: usize) {
+    if rounds <= 1 {
+        return;
+    }
+    let last = steps.pop().expect("a cycle has steps");
+    steps.reserve(p * (rounds - 1) + 1);
+    for k in s + p..s + p * rounds {
+        steps.push(steps[s + (k - s) % p].clone());
+    }
+    steps.push(last);
 }
 
 /// `m.escaped()`, decided from `xf` (`x` rounded to `f64`) wherever that is certain: the
@@ -302,7 +338,9 @@ mod tests {
             let x0 = Cx::new(Mpfr::zero(&bits), Mpfr::zero(&bits));
             let o = reference_orbit(&p, &c, &x0, 3000, None, None).unwrap();
             let (s, period) = o.cycle.expect("the orbit settles on a cycle at 160 bits");
-            assert!(s + period < 1500, "{s} {period}");
+            assert!(s < 1000, "{s} {period}");
+            // Stored whole rounds, at least MIN_CYCLE_STEPS (3000 steps leave room).
+            assert!(period >= MIN_CYCLE_STEPS, "{s} {period}");
             let end = s + period;
             assert_eq!((o.len(), o.escaped, o.lasts(3000)), (end, false, true));
             assert_eq!(o.f64[end].x, o.f64[s].x);
@@ -310,10 +348,16 @@ mod tests {
             // Every entry as a plain MPFR loop computes it, and that loop comes back to X_s.
             let mut m = Machine::<Mpfr>::new(&p, &c, &bits);
             m.set_x(&x0);
-            let mut at_s = None;
+            let mut at_s: Option<Cx<Mpfr>> = None;
+            let mut exact = None;
             for k in 0..=end {
                 if k == s {
                     at_s = Some(m.x().clone());
+                } else if let Some(v) = at_s.as_ref().filter(|_| exact.is_none())
+                    && v.re.0 == m.x().re.0
+                    && v.im.0 == m.x().im.0
+                {
+                    exact = Some(k - s);
                 }
                 let xk = m.x();
                 assert_eq!(
@@ -331,7 +375,41 @@ mod tests {
             }
             let at_s = at_s.expect("s ≤ end");
             assert!(m.x().re.0 == at_s.re.0 && m.x().im.0 == at_s.im.0);
+            let exact = exact.expect("the loop comes back to X_s");
+            assert_eq!(period % exact, 0, "{period} rounds of {exact}");
+            assert!(period < MIN_CYCLE_STEPS + exact, "{period} {exact}");
         }
+    }
+
+    #[test]
+    fn a_short_cycle_is_stored_several_rounds_but_not_past_max_iter() {
+        assert_eq!(repeats(259, 3, 1_000_000), 683);
+        assert_eq!(repeats(10, 4096, 1_000_000), 1);
+        // Room for 30 rounds of 3 only; one round always.
+        assert_eq!(repeats(10, 3, 100), 30);
+        assert_eq!(repeats(10, 90, 100), 1);
+        // A period-2 orbit stopped by max_iter: every entry repeats the one 2 before.
+        let p = SchemeParams::new(
+            jungck_core::SchemeKind::Mann,
+            2,
+            "0.9".parse().unwrap(),
+            "1".parse().unwrap(),
+            "1".parse().unwrap(),
+        )
+        .unwrap();
+        let bits = 160;
+        let c = Cx::new(Mpfr::from_f64(-1.1, &bits), Mpfr::zero(&bits));
+        let x0 = Cx::new(Mpfr::zero(&bits), Mpfr::zero(&bits));
+        let o = reference_orbit(&p, &c, &x0, 1100, None, None).unwrap();
+        let (s, period) = o.cycle.expect("a cycle within 1100 steps");
+        assert_eq!(o.len(), s + period);
+        assert!(o.len() <= 1100 && o.len() + 2 > 1100, "{s} {period}");
+        for k in s + 2..o.len() {
+            assert_eq!(o.fx[k], o.fx[k - 2], "{k}");
+            assert_eq!(o.f64[k], o.f64[k - 2], "{k}");
+        }
+        assert_eq!(o.fx[o.len()].x, o.fx[s].x);
+        assert_eq!(o.fx[o.len()].stages, [Cx::new(Fx::ZERO, Fx::ZERO); 2]);
     }
 
     #[test]
