@@ -240,7 +240,8 @@ impl Ops for ModelMachine {
 /// `s` with the same delta) and the tube holds for ever: its radius at `L` is at most its
 /// radius at `s`, so a pixel inside it at `L` is inside it at `s`. It is found by lowering
 /// the end radius to the one the backward pass gives at `s` until that is no smaller (a few
-/// rounds for an attracting cycle; none found, no tube).
+/// rounds for an attracting cycle; none found, no tube). An orbit that holds several rounds
+/// of its cycle gets one round's tube on each.
 pub fn settle_radii(
     params: &SchemeParams,
     c: Cx<f64>,
@@ -248,6 +249,24 @@ pub fn settle_radii(
     xs: &[Cx<f64>],
     cycle: Option<usize>,
 ) -> Vec<f64> {
+    if let Some(s) = cycle {
+        let q = round_of(xs, s);
+        if s + q + 1 < xs.len() {
+            // Several rounds of one cycle (`mpfr::reference` stores a short one so): the
+            // closed tube of one round holds on every round (a pixel inside it at a round's
+            // end is inside it at `s`), so one round is computed and repeated. (Over all
+            // rounds every backward pass costs as many times more: the interior bench view's
+            // 2 000-step orbit of a fixed point made its render 78 % slower.)
+            let one = settle_radii(params, c, dc, &xs[..=s + q], cycle);
+            return (0..xs.len())
+                .map(|k| match k {
+                    k if k < s + q => one[k],
+                    k if k + 1 == xs.len() => one[s + q],
+                    k => one[s + (k - s) % q],
+                })
+                .collect();
+        }
+    }
     struct Tube<'a> {
         machine: ModelMachine,
         xs: &'a [Cx<f64>],
@@ -334,6 +353,17 @@ pub fn settle_radii(
             if d > 0.0 { d * d } else { 0.0 }
         })
         .collect()
+}
+
+/// The shortest `q` with which `xs[s..]` repeats bit for bit, whole rounds to its end.
+fn round_of(xs: &[Cx<f64>], s: usize) -> usize {
+    let len = xs.len().saturating_sub(s + 1);
+    let same = |a: &Cx<f64>, b: &Cx<f64>| {
+        a.re.to_bits() == b.re.to_bits() && a.im.to_bits() == b.im.to_bits()
+    };
+    (1..len)
+        .find(|&q| len % q == 0 && (s + q..xs.len()).all(|k| same(&xs[k], &xs[k - q])))
+        .unwrap_or(len)
 }
 
 #[cfg(test)]
@@ -488,6 +518,25 @@ mod tests {
             let v = settle_radii(&p, c, dc, xs, Some(s));
             assert!(v.iter().all(|&v| v > 1e-16), "{c:?}: {:?}", &v[..4]);
             assert!(v[end] <= v[s] * (1.0 + 1e-12));
+            // Stored three rounds round (as `mpfr::reference` stores short cycles): one
+            // round's tube, repeated.
+            let three: Vec<Cx<f64>> = xs
+                .iter()
+                .chain(&xs[s + 1..])
+                .chain(&xs[s + 1..])
+                .copied()
+                .collect();
+            assert_eq!(round_of(&three, s), end - s);
+            let v3 = settle_radii(&p, c, dc, &three, Some(s));
+            let per = end - s;
+            for (k, &r) in v3.iter().enumerate() {
+                let want = match k {
+                    k if k < end => v[k],
+                    k if k + 1 == three.len() => v[end],
+                    k => v[s + (k - s) % per],
+                };
+                assert_eq!(r.to_bits(), want.to_bits(), "{c:?} {k}");
+            }
             // Orbits from the tube's edge, with any c of the disc, for ten times around.
             for m0 in [0, s, end - 1] {
                 for k in 0..16 {
