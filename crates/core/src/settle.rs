@@ -362,7 +362,7 @@ fn round_of(xs: &[Cx<f64>], s: usize) -> usize {
         a.re.to_bits() == b.re.to_bits() && a.im.to_bits() == b.im.to_bits()
     };
     (1..len)
-        .find(|&q| len % q == 0 && (s + q..xs.len()).all(|k| same(&xs[k], &xs[k - q])))
+        .find(|&q| len.is_multiple_of(q) && (s + q..xs.len()).all(|k| same(&xs[k], &xs[k - q])))
         .unwrap_or(len)
 }
 
