@@ -44,7 +44,7 @@ fn distinct(c: &Counts) -> usize {
 
 /// Perturbation and BLA (with and without the series start) against direct MPFR: at most
 /// 0.5 % of the pixels may differ.
-fn cross_validate(name: &str, s: &RenderSpec, min_distinct: usize) {
+fn cross_validate(name: &str, s: &RenderSpec, min_distinct: usize) -> Counts {
     let truth = render(s, Engine::Mpfr);
     let (lo, hi) = (
         truth.counts.iter().min().unwrap(),
@@ -85,6 +85,7 @@ fn cross_validate(name: &str, s: &RenderSpec, min_distinct: usize) {
             100.0 * rate
         );
     }
+    truth
 }
 
 /// The count of the single point `c` (a 1×1 view's pixel is its centre) by direct MPFR.
@@ -279,7 +280,7 @@ fn pixels_go_round_a_cyclic_reference_and_match_mpfr() {
     let c: ComplexDecimal = "-1".parse().unwrap();
     let alpha = "-0.61803398874989484820458683436563811772030917980576286213544862270526046281890244970720720418939113748475+0i";
     let s = spec(&p, Plane::Julia { c }, alpha, "1e-30", 24, 18, 3000);
-    cross_validate("picard julia c=-1 at the alpha fixed point r=1e-30", &s, 10);
+    let truth = cross_validate("picard julia c=-1 at the alpha fixed point r=1e-30", &s, 10);
     let (counts, stats) = render_deep(&s, opts(Engine::Bla), LIMIT).unwrap();
     assert!(
         stats
@@ -292,6 +293,26 @@ fn pixels_go_round_a_cyclic_reference_and_match_mpfr() {
     let escaped = counts.counts.iter().filter(|&&k| k < s.max_iter).count();
     assert!(escaped > 50 && counts.counts.iter().all(|&k| k > 300));
     assert!(stats.settled_pixels > 0);
+    // The escaping pixels leave before the stored rounds end, and settled ones stop early:
+    // with settling off the interior pixels step to max_iter, past the references' ends, so
+    // they must go round, and still match MPFR.
+    assert!(
+        stats
+            .reference_steps
+            .iter()
+            .all(|&l| l < s.max_iter as usize)
+    );
+    for engine in [Engine::Perturbation, Engine::Bla] {
+        let o = DeepOptions {
+            settle: false,
+            ..opts(engine)
+        };
+        let (got, st) = render_deep(&s, o, LIMIT).unwrap();
+        assert_eq!(st.settled_pixels, 0);
+        assert!(got.counts.contains(&s.max_iter));
+        let rate = disagreement(&truth, &got);
+        assert!(rate <= 0.005, "{}, settling off: {rate}", engine.name());
+    }
 }
 
 #[test]

@@ -2663,8 +2663,9 @@ mod tests {
 
     /// The same where lanes go round a cyclic reference (in `plain_steps`, or in the lane
     /// loop when another lane ends the run there): the basilica's Julia set (c = −1) at its
-    /// fixed point `α`, whose reference repeats after one step, with settling off so that the
-    /// interior pixels go round to max_iter.
+    /// fixed point `α`, whose reference repeats after one step (stored `MIN_CYCLE_STEPS`
+    /// rounds, shorter than max_iter), with settling off so that the interior pixels go round
+    /// to max_iter.
     #[test]
     fn lanes_agree_going_round_a_cyclic_reference() {
         let mut spec = test_spec(
@@ -2683,7 +2684,9 @@ mod tests {
             ..DeepOptions::default()
         };
         let (p, _, _) = lanes_agree::<jungck_core::scheme::Picard>("basilica 1e-30", &spec, o);
-        assert!(p.reference(0).orbit.cycle.is_some(), "a cyclic reference");
+        let orbit = &p.reference(0).orbit;
+        assert!(orbit.cycle.is_some(), "a cyclic reference");
+        assert!(orbit.len() < spec.max_iter as usize, "pixels must go round");
     }
 
     /// `settle: false` leaves the counts as they are and makes every interior pixel step to
