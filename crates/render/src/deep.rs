@@ -1096,8 +1096,12 @@ impl Memos<'_> {
 /// misses, where a remembered answer costs one. The answer is exactly `find_jump`'s, so the
 /// counts do not change. (`Fx` deltas are looked up every time: a memo of those cost 4e533
 /// more than it saved.)
+///
+/// Two ways per set, the most recently used first: with one, 1e50's scalar memo missed on
+/// one lookup in four, half of them where neighbouring pixels at the same index wanted
+/// answers for different `|δ|²` intervals and evicted each other, half on other indices.
 struct JumpMemo<'a> {
-    slots: Vec<Option<MemoSlot<'a>>>,
+    slots: Vec<[Option<MemoSlot<'a>>; 2]>,
 }
 
 #[derive(Clone, Copy)]
@@ -1117,9 +1121,10 @@ impl<'a> JumpMemo<'a> {
         Self::with_slots(9)
     }
 
+    /// `2^bits` slots.
     fn with_slots(bits: u32) -> Self {
         JumpMemo {
-            slots: vec![None; 1 << bits],
+            slots: vec![[None; 2]; 1 << (bits - 1)],
         }
     }
 
@@ -1140,21 +1145,29 @@ impl<'a> JumpMemo<'a> {
         // (Tree starts are `1 + i·2^j`: their low bits alike, hence the multiplicative hash.)
         let h = ((m as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize;
         let mask = self.slots.len() - 1;
-        let slot = &mut self.slots[h & mask];
-        if let Some(s) = slot
-            && s.m == m
-            && s.end == end
-            && s.guard == guard
-            && std::ptr::eq(s.table, tab)
-            && s.lo <= x
-            && x < s.hi
-        {
-            return s.jump;
+        let set = &mut self.slots[h & mask];
+        let fits = |s: &Option<MemoSlot>| {
+            s.as_ref().is_some_and(|s| {
+                s.m == m
+                    && s.end == end
+                    && s.guard == guard
+                    && std::ptr::eq(s.table, tab)
+                    && s.lo <= x
+                    && x < s.hi
+            })
+        };
+        if fits(&set[0]) {
+            return set[0].and_then(|s| s.jump);
+        }
+        if fits(&set[1]) {
+            set.swap(0, 1);
+            return set[0].and_then(|s| s.jump);
         }
         let jump = find_jump(tab, m, end, nd, guard);
         if x.is_finite() {
             let (lo, hi) = tab.quiet_interval(m, x);
-            *slot = Some(MemoSlot {
+            set[1] = set[0];
+            set[0] = Some(MemoSlot {
                 table: tab,
                 m,
                 end,
@@ -2750,7 +2763,7 @@ mod tests {
         };
         // Per index, `|δ|²` swept up and down through every radius there (on, just below,
         // just above, and between), against three ends; then the same queries again through
-        // a memo of 8 slots, where indices evict each other.
+        // memos of 8 slots and of 2 (one set of two ways), where indices evict each other.
         let mut queries = Vec::new();
         for m in 0..len {
             let mut radii: Vec<f64> = tab.rungs_at(m).iter().map(|r| r.r2_f64).collect();
@@ -2768,7 +2781,7 @@ mod tests {
             }
         }
         let (mut answers, mut changes) = (0, 0);
-        for bits in [9, 3] {
+        for bits in [9, 3, 1] {
             let mut memo = JumpMemo::with_slots(bits);
             let mut last = None;
             for &(m, end, nd) in &queries {
@@ -2785,12 +2798,12 @@ mod tests {
         // (Not vacuous: most queries find a jump, and the answer changes often along the way.)
         eprintln!(
             "{answers} jumps, {changes} changes of {}",
-            2 * queries.len()
+            3 * queries.len()
         );
         assert!(
             answers > queries.len() / 2,
             "{answers} of {}",
-            2 * queries.len()
+            3 * queries.len()
         );
         assert!(changes > queries.len() / 8, "{changes} changes");
     }
