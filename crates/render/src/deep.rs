@@ -1098,7 +1098,7 @@ impl Memos<'_> {
 /// more than it saved.)
 ///
 /// Two ways per set, the most recently used first: with one, 1e50's scalar memo missed on
-/// one lookup in four, half of them where neighbouring pixels at the same index wanted
+/// one lookup in five, half of them where neighbouring pixels at the same index wanted
 /// answers for different `|δ|²` intervals and evicted each other, half on other indices.
 struct JumpMemo<'a> {
     slots: Vec<[Option<MemoSlot<'a>>; 2]>,
@@ -1121,8 +1121,9 @@ impl<'a> JumpMemo<'a> {
         Self::with_slots(9)
     }
 
-    /// `2^bits` slots.
+    /// `2^bits` slots, in `2^(bits − 1)` sets of two (`bits ≥ 1`).
     fn with_slots(bits: u32) -> Self {
+        debug_assert!(bits >= 1);
         JumpMemo {
             slots: vec![[None; 2]; 1 << (bits - 1)],
         }
