@@ -264,21 +264,33 @@ impl TableBudget {
     }
 }
 
-/// The per-index bounds the vector lanes test every step.
+/// The per-index bounds the vector lanes test every step. (`repr(C)`: `tube` follows `r2`,
+/// so lanes that test both load them as one pair, [`LaneKey::r2_tube`].)
 #[derive(Clone, Copy, Debug)]
+#[repr(C)]
 struct LaneKey {
     /// The larger `r²` of the tree entry of `2^VECTOR_JUMP_LEVEL` steps (where one starts)
     /// and of the chain if it is at least that long (0 without a table): the lanes look a
     /// jump up only where a long one is possible.
     r2: f64,
-    /// A `|δ|²` below which no critical point's test can fire here (see [`quiet_r2`]): the
-    /// lanes skip those tests (the `n² − 1` points of Ishikawa's `F` cost a quarter of its
-    /// step) while every lane is below it.
-    quiet: f64,
     /// The settle tube's `|δ|²` here (0 where the reference has none): a lane inside it goes
     /// to scalar code, which settles the pixel by the same test. Tested every step, so where
     /// a pixel settles is its own, not where a neighbour's event ended the lanes' run.
     tube: f64,
+    /// A `|δ|²` below which no critical point's test can fire here (see [`quiet_r2`]): the
+    /// lanes skip those tests (the `n² − 1` points of Ishikawa's `F` cost a quarter of its
+    /// step) while every lane is below it.
+    quiet: f64,
+}
+
+impl LaneKey {
+    /// `[r2, tube]`.
+    #[inline(always)]
+    fn r2_tube(&self) -> &[f64; 2] {
+        // SAFETY: `repr(C)` puts `tube` right after `r2`, both `f64`: the layout of
+        // `[f64; 2]`, with the same alignment.
+        unsafe { &*(&self.r2 as *const f64).cast::<[f64; 2]>() }
+    }
 }
 
 /// The `|δ|²` below which `|X + δ − P|² < κ|δ|²` cannot hold for any critical point `P`
@@ -1920,7 +1932,12 @@ impl<'a, L: Simd> LaneTests<'a, L> {
         // A jump of at least 2^VECTOR_JUMP_LEVEL steps may be valid here.
         // SAFETY: the keys are as long as their orbit.
         let key = |i: usize| unsafe { &*cur_key[i].wrapping_add(done) };
-        let r2 = L::from_fn(|i| key(i).r2);
+        let (r2, tube) = if self.tubes {
+            let [r2, tube] = L::gather_pair(|i| key(i).r2_tube());
+            (r2, Some(tube))
+        } else {
+            (L::from_fn(|i| key(i).r2), None)
+        };
         let bla = nd.lt_mask(&r2) & self.active & !tried;
         // (`x − 0` is `x` exactly, so a start at 0 needs no arithmetic.)
         let (x0, t0) = match &self.s0 {
@@ -1933,8 +1950,7 @@ impl<'a, L: Simd> LaneTests<'a, L> {
             None => (x, nx),
         };
         let rebase = t0.lt_mask(&nd) & !t0.lt_mask(&self.floor0) & self.active;
-        if self.tubes {
-            let tube = L::from_fn(|i| key(i).tube);
+        if let Some(tube) = tube {
             event |= nd.lt_mask(&tube);
         }
         let mut crit_lim = nd;

@@ -146,6 +146,14 @@ impl<const N: usize> Real for Lanes<N> {
     }
 }
 
+/// `z`'s parts in order, as one pair.
+#[inline(always)]
+fn parts_of(z: &Cx<f64>) -> &[f64; 2] {
+    // SAFETY: `Cx` is `repr(C)` with two `f64` fields, `re` then `im`: the layout of
+    // `[f64; 2]`, with the same alignment.
+    unsafe { &*(z as *const Cx<f64>).cast::<[f64; 2]>() }
+}
+
 /// A vector of pixels the engine can test lane by lane. The arithmetic comes from [`Real`];
 /// these are the few per-lane operations of the escape and cycle tests.
 pub trait Simd: Real<Ctx = ()> + Copy {
@@ -158,10 +166,18 @@ pub trait Simd: Real<Ctx = ()> + Copy {
     fn lt_mask(&self, b: &Self) -> u64;
     /// Bit `i` set where `!(self[i] <= b[i])` (true for NaN).
     fn nle_mask(&self, b: &Self) -> u64;
+    /// The lanes' pairs `f(i)` as one vector of first and one of second elements. (The lane
+    /// loop reads two values at each lane's own index every step; the vector types load each
+    /// pair at once.)
+    #[inline(always)]
+    fn gather_pair<'a>(f: impl Fn(usize) -> &'a [f64; 2]) -> [Self; 2] {
+        [Self::from_fn(|i| f(i)[0]), Self::from_fn(|i| f(i)[1])]
+    }
     /// The lanes' complex numbers `f(i)` as one vector of real and one of imaginary parts.
     #[inline(always)]
     fn gather_cx<'a>(f: impl Fn(usize) -> &'a Cx<f64>) -> Cx<Self> {
-        Cx::new(Self::from_fn(|i| f(i).re), Self::from_fn(|i| f(i).im))
+        let [re, im] = Self::gather_pair(|i| parts_of(f(i)));
+        Cx::new(re, im)
     }
     /// `a` in the lanes whose bit is set in `mask`, `b` in the others.
     #[inline(always)]
@@ -215,7 +231,6 @@ impl<const N: usize> Simd for Lanes<N> {
 #[cfg(target_arch = "x86_64")]
 pub mod x86 {
     use super::Simd;
-    use jungck_core::complex::Cx;
     use jungck_core::decimal::Decimal;
     use jungck_core::real::Real;
     use std::arch::x86_64::*;
@@ -390,28 +405,44 @@ pub mod x86 {
         _mm512_mul_pd, _mm512_div_pd, _mm512_sqrt_pd, _mm512_max_pd,
         |a, b| gt u64::from(_mm512_cmp_pd_mask::<_CMP_GT_OQ>(a, b)),
         lt u64::from(_mm512_cmp_pd_mask::<_CMP_LT_OQ>(a, b)),
-        nle u64::from(_mm512_cmp_pd_mask::<_CMP_NLE_UQ>(a, b)), {});
+        nle u64::from(_mm512_cmp_pd_mask::<_CMP_NLE_UQ>(a, b)), {
+        /// One 16-byte load per lane and eight shuffles, where the default takes sixteen
+        /// loads (half of them with a shuffle) and six more shuffles.
+        #[inline(always)]
+        fn gather_pair<'a>(f: impl Fn(usize) -> &'a [f64; 2]) -> [Self; 2] {
+            // SAFETY: each `f(i)` is two consecutive `f64`s.
+            unsafe {
+                let l = |i: usize| _mm_loadu_pd(f(i).as_ptr());
+                // 128-bit lane j: pair 2j in `even`, pair 2j + 1 in `odd`.
+                let half = |a: usize, b: usize| _mm256_set_m128d(l(b), l(a));
+                let even = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(half(0, 2)), half(4, 6));
+                let odd = _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(half(1, 3)), half(5, 7));
+                [
+                    F64x8(_mm512_unpacklo_pd(even, odd)),
+                    F64x8(_mm512_unpackhi_pd(even, odd)),
+                ]
+            }
+        }
+    });
 
     vector_real!(F64x4, __m256d, 4, "avx2", _mm256_set1_pd, _mm256_add_pd, _mm256_sub_pd,
     _mm256_mul_pd, _mm256_div_pd, _mm256_sqrt_pd, _mm256_max_pd,
     |a, b| gt _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(a, b)) as u64,
     lt _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(a, b)) as u64,
     nle _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NLE_UQ>(a, b)) as u64, {
-        /// One 16-byte load per lane (`Cx` is `repr(C)`) and four shuffles, where the
-        /// default takes eight loads and six shuffles.
+        /// One 16-byte load per lane and four shuffles, where the default takes eight loads
+        /// and six shuffles.
         #[inline(always)]
-        fn gather_cx<'a>(f: impl Fn(usize) -> &'a Cx<f64>) -> Cx<Self> {
-            let p = |i: usize| (f(i) as *const Cx<f64>).cast::<f64>();
-            // SAFETY: each `p(i)` points at two consecutive `f64`s (`re`, `im`).
+        fn gather_pair<'a>(f: impl Fn(usize) -> &'a [f64; 2]) -> [Self; 2] {
+            // SAFETY: each `f(i)` is two consecutive `f64`s.
             unsafe {
-                let (a0, a1) = (_mm_loadu_pd(p(0)), _mm_loadu_pd(p(1)));
-                let (a2, a3) = (_mm_loadu_pd(p(2)), _mm_loadu_pd(p(3)));
-                // [re0 im0 re2 im2] and [re1 im1 re3 im3]
-                let (lo, hi) = (_mm256_set_m128d(a2, a0), _mm256_set_m128d(a3, a1));
-                Cx::new(
+                let l = |i: usize| _mm_loadu_pd(f(i).as_ptr());
+                // [a0 b0 a2 b2] and [a1 b1 a3 b3]
+                let (lo, hi) = (_mm256_set_m128d(l(2), l(0)), _mm256_set_m128d(l(3), l(1)));
+                [
                     F64x4(_mm256_unpacklo_pd(lo, hi)),
                     F64x4(_mm256_unpackhi_pd(lo, hi)),
-                )
+                ]
             }
         }
     });
@@ -421,26 +452,40 @@ pub mod x86 {
 mod tests {
     use super::*;
 
-    /// The vector types' `gather_cx` equals the default (lane by lane, bit for bit).
+    /// The vector types' `gather_cx` and `gather_pair` equal the default (lane by lane, bit
+    /// for bit), whichever lane reads which element.
     #[test]
-    fn gather_cx_matches_the_default() {
+    fn the_gathers_match_the_default() {
         let zs: Vec<Cx<f64>> = (0..8)
             .map(|i| Cx::new(1.5 * i as f64 - 3.25, -0.125 * i as f64 + 1e-300))
             .collect();
+        let pairs: Vec<[f64; 2]> = zs.iter().map(|z| [z.im * 7.0, -z.re]).collect();
         let order = [5usize, 0, 7, 2, 2, 6, 1, 3];
         let want = |i: usize| (zs[order[i]].re, zs[order[i]].im);
         let l = Lanes::<8>::gather_cx(|i| &zs[order[i]]);
+        let [a, b] = Lanes::<8>::gather_pair(|i| &pairs[order[i]]);
         for i in 0..8 {
             assert_eq!((l.re.lane(i), l.im.lane(i)), want(i));
+            assert_eq!([a.lane(i), b.lane(i)], pairs[order[i]]);
+        }
+        fn check<L: Simd>(l: Cx<L>, [a, b]: [L; 2], d: &Cx<Lanes<8>>, p: [&Lanes<8>; 2]) {
+            for i in 0..L::LANES {
+                let got = [l.re.lane(i), l.im.lane(i), a.lane(i), b.lane(i)];
+                let want = [d.re.lane(i), d.im.lane(i), p[0].lane(i), p[1].lane(i)];
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "lane {i}");
+            }
         }
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            let v = x86::F64x4::gather_cx(|i| &zs[order[i]]);
-            for i in 0..4 {
-                assert_eq!((v.re.lane(i).to_bits(), v.im.lane(i).to_bits()), {
-                    let (a, b) = want(i);
-                    (a.to_bits(), b.to_bits())
-                });
+        {
+            let z = |i: usize| &zs[order[i]];
+            let q = |i: usize| &pairs[order[i]];
+            if std::arch::is_x86_feature_detected!("avx2") {
+                use x86::F64x4 as V;
+                check(V::gather_cx(z), V::gather_pair(q), &l, [&a, &b]);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                use x86::F64x8 as V;
+                check(V::gather_cx(z), V::gather_pair(q), &l, [&a, &b]);
             }
         }
     }
