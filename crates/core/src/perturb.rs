@@ -450,17 +450,27 @@ impl Built {
     /// the merged bounds (at most `self`'s: the bounds only grow).
     fn then(&self, next: &Built, dc_max: Fx) -> Built {
         let (a, b) = (&self.bla, &next.bla);
-        let valid = self.valid.then(&a.k, &next.valid);
-        let r = valid.radius(dc_max);
+        let (valid, r) = self.then_bounds(next, dc_max);
         Built {
-            bla: Bla::new(
-                a.k.then(&b.k),
-                if r < a.r { r } else { a.r },
-                a.len + b.len,
-                a.x2_max.max(b.x2_max),
-            ),
+            bla: Bla::new(a.k.then(&b.k), r, a.len + b.len, a.x2_max.max(b.x2_max)),
             valid,
         }
+    }
+
+    /// The bounds and radius of [`Built::then`].
+    #[inline(always)]
+    fn then_bounds(&self, next: &Built, dc_max: Fx) -> (Validity, Fx) {
+        let valid = self.valid.then(&self.bla.k, &next.valid);
+        let r = valid.radius(dc_max);
+        (valid, if r < self.bla.r { r } else { self.bla.r })
+    }
+
+    /// `Rung::of(&self.then(next, dc_max).bla)` without the merged coefficients, which a
+    /// chain's pass key does not read: two thirds of a merge's work (its thirteen complex
+    /// products and their `f64` copies), and one merge in three of the table build's.
+    fn then_rung(&self, next: &Built, dc_max: Fx) -> Rung {
+        let (_, r) = self.then_bounds(next, dc_max);
+        Rung::of_radius(r, self.bla.x2_max.max(next.bla.x2_max))
     }
 
     /// The entry as the table stores it: without the bounds, with its [`Bla::lin_nd`] (only
@@ -859,11 +869,19 @@ impl Rung {
     };
 
     fn of(b: &Bla) -> Rung {
-        let mut r2 = b.r;
-        r2.mul_assign(&b.r);
+        let rung = Rung::of_radius(b.r, b.x2_max);
+        debug_assert_eq!(rung.r2_f64.to_bits(), b.r2_f64.to_bits());
+        rung
+    }
+
+    /// The rung of an entry of radius `r` (its `r2_f64` as [`Bla::new`] makes it).
+    fn of_radius(r: Fx, x2_max: f64) -> Rung {
+        let rf = r.to_f64();
+        let mut r2 = r;
+        r2.mul_assign(&r);
         Rung {
-            r2_f64: b.r2_f64,
-            x2_max: b.x2_max,
+            r2_f64: rf * rf,
+            x2_max,
             r2,
         }
     }
@@ -914,7 +932,7 @@ impl BlaTable {
                     let built = Self::stretch_chains(&single[from..to], set.dc_max);
                     let key = |c: &Built| {
                         let pass = match single.get(to) {
-                            Some(dip) => Rung::of(&c.then(dip, set.dc_max).bla),
+                            Some(dip) => c.then_rung(dip, set.dc_max),
                             None => Rung::NEVER,
                         };
                         ChainKey {
@@ -1495,6 +1513,33 @@ mod tests {
 
     fn small_table(p: &SchemeParams, fx: &[RefStep<Fx>]) -> BlaTable {
         BlaTable::build(p, fx, &small_settings())
+    }
+
+    /// A chain's pass key, computed without the merged coefficients, is the rung of the
+    /// whole merge, bit for bit (the build's lookups must not depend on the shortcut).
+    #[test]
+    fn a_merges_rung_alone_is_the_rung_of_the_merge() {
+        for kind in SchemeKind::ALL {
+            let p = params(kind, 2);
+            let refs = reference(&p, (-0.1226, 0.7449), (0.0, 0.0), 40);
+            let fx = to_fx(&refs);
+            let set = BlaSettings {
+                epsilon: 2f64.powi(-40),
+                dc_max: Fx::from(1e-13),
+                mandelbrot: true,
+            };
+            let single = BlaTable::singles(&p, &fx[..fx.len() - 1], &set);
+            let chains = BlaTable::chains(&single, set.dc_max);
+            let mut nonzero = 0;
+            for (c, next) in chains.iter().zip(&single[1..]) {
+                let want = Rung::of(&c.then(next, set.dc_max).bla);
+                let got = c.then_rung(next, set.dc_max);
+                let bits = |r: &Rung| (r.r2_f64.to_bits(), r.x2_max.to_bits(), r.r2.parts());
+                assert_eq!(bits(&got), bits(&want), "{kind}");
+                nonzero += usize::from(want.r2_f64 > 0.0);
+            }
+            assert!(nonzero > 10, "{kind}: only {nonzero} merges with a radius");
+        }
     }
 
     #[test]
