@@ -466,8 +466,8 @@ impl Built {
     }
 
     /// `Rung::of(&self.then(next, dc_max).bla)` without the merged coefficients, which a
-    /// chain's pass key does not read: two thirds of a merge's work (its thirteen complex
-    /// products and their `f64` copies), and one merge in three of the table build's.
+    /// chain's pass key does not read: about half of a merge's instructions (its thirteen
+    /// complex products and their `f64` copies), in one merge in three of the table build's.
     fn then_rung(&self, next: &Built, dc_max: Fx) -> Rung {
         let (_, r) = self.then_bounds(next, dc_max);
         Rung::of_radius(r, self.bla.x2_max.max(next.bla.x2_max))
