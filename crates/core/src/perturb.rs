@@ -437,6 +437,12 @@ pub struct Bla {
     pub lin_nd: Fx,
 }
 
+/// [`Bla::r2_f64`] of a radius `r`: rounded to `f64` first, then squared.
+fn f64_r2(r: Fx) -> f64 {
+    let rf = r.to_f64();
+    rf * rf
+}
+
 /// A table entry while the table is built: the entry and the [`Validity`] bounds that merging
 /// needs. The stored entries (~300 bytes) drop the bounds (144 bytes), which no lookup reads.
 #[derive(Clone, Copy, Debug)]
@@ -470,7 +476,7 @@ impl Built {
     /// complex products and their `f64` copies), in one merge in three of the table build's.
     fn then_rung(&self, next: &Built, dc_max: Fx) -> Rung {
         let (_, r) = self.then_bounds(next, dc_max);
-        Rung::of_radius(r, self.bla.x2_max.max(next.bla.x2_max))
+        Rung::of_radius(r, f64_r2(r), self.bla.x2_max.max(next.bla.x2_max))
     }
 
     /// The entry as the table stores it: without the bounds, with its [`Bla::lin_nd`] (only
@@ -488,12 +494,11 @@ impl Bla {
     /// An entry with its `f64` copies filled in (`lin_nd` 0, the full jump, until
     /// [`Built::stored`]).
     fn new(k: Coefs<Fx>, r: Fx, len: u32, x2_max: f64) -> Bla {
-        let rf = r.to_f64();
         Bla {
             k,
             r,
             len,
-            r2_f64: rf * rf,
+            r2_f64: f64_r2(r),
             k_f64: k.to_f64(),
             x2_max,
             lin_nd: Fx::ZERO,
@@ -869,21 +874,14 @@ impl Rung {
     };
 
     fn of(b: &Bla) -> Rung {
-        let rung = Rung::of_radius(b.r, b.x2_max);
-        debug_assert_eq!(rung.r2_f64.to_bits(), b.r2_f64.to_bits());
-        rung
+        Rung::of_radius(b.r, b.r2_f64, b.x2_max)
     }
 
-    /// The rung of an entry of radius `r` (its `r2_f64` as [`Bla::new`] makes it).
-    fn of_radius(r: Fx, x2_max: f64) -> Rung {
-        let rf = r.to_f64();
+    /// The rung of an entry of radius `r` (`r2_f64`: its [`Bla::r2_f64`]).
+    fn of_radius(r: Fx, r2_f64: f64, x2_max: f64) -> Rung {
         let mut r2 = r;
         r2.mul_assign(&r);
-        Rung {
-            r2_f64: rf * rf,
-            x2_max,
-            r2,
-        }
+        Rung { r2_f64, x2_max, r2 }
     }
 }
 
