@@ -1335,6 +1335,10 @@ fn run<'a, S: Scheme, R: Num>(
     let (mut nx, mut nd, mut t) = (R::zero(&()), R::zero(&()), R::zero(&()));
     // Every call makes at least one step before handing back, so events cannot ping-pong.
     let mut progressed = false;
+    // `|δ|²`, kept current wherever the delta changes (at a rebase, and after each step for
+    // the type test): on 4e533 an `Fx` norm recomputed at the top of every iteration was a
+    // tenth of the `Fx` loop.
+    dm.delta().norm_sqr_into(&mut nd);
     let exit = 'pixel: loop {
         if k >= max_iter {
             break Exit::MaxIter;
@@ -1346,7 +1350,6 @@ fn run<'a, S: Scheme, R: Num>(
             // index `s`.
             m = s;
         }
-        dm.delta().norm_sqr_into(&mut nd);
         // An `Fx` delta (`|δ| < 1e-120`) at an index whose `X` is far inside the escape radius
         // and over 1e-100 from every start and critical point: `x` can neither escape nor come
         // near a point it would rebase onto or glitch at, so those tests (a dozen `Fx`
