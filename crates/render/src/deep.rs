@@ -1201,6 +1201,7 @@ const F64_LOW: f64 = 1e-290;
 const F64_HIGH: f64 = 1e-270;
 
 /// Where a pixel is: iteration, reference, index in it, and its delta when it changes type.
+#[derive(Clone)]
 struct Pixel {
     k: u32,
     j: usize,
@@ -1225,6 +1226,36 @@ impl Pixel {
     #[inline(always)]
     fn f64_ok(&self, nd: f64, low: f64) -> bool {
         (nd >= low || nd == 0.0) && self.dc_tiny.is_none_or(|t| nd > t && nd >= low)
+    }
+
+    /// Does scalar code run the pixel's current delta in `f64` ([`drive`]'s choice)?
+    #[inline(always)]
+    fn in_f64(&self) -> bool {
+        let mut nd = Fx::ZERO;
+        self.delta.norm_sqr_into(&mut nd);
+        // (A tiny Fx delta converts to 0.0, which `f64_ok` would take for an exact zero.)
+        if nd.is_zero() {
+            self.dc_tiny.is_none()
+        } else {
+            nd.to_f64() >= F64_LOW && self.f64_ok(nd.to_f64(), F64_LOW)
+        }
+    }
+
+    /// The exit scalar code gives at once for a pixel whose lane saw it escape at its
+    /// current index: its first tests ([`run`] in `f64`: the iteration limit, a cyclic
+    /// reference's last index, the escape), the same operations on the same values. `None`
+    /// where scalar code would do anything else, and then it runs.
+    #[inline(always)]
+    fn escape_now(&self, orbit: &[RefStep<f64>], max_iter: u32) -> Option<Exit> {
+        let step = orbit.get(self.m).filter(|_| self.m + 1 < orbit.len())?;
+        let delta = Cx::new(self.delta.re.to_f64(), self.delta.im.to_f64());
+        let mut x = Cx::<f64>::zero(&());
+        x.assign_add(&step.x, &delta);
+        let mut nx = 0.0;
+        x.norm_sqr_into(&mut nx);
+        // (The cheap test first: most lanes that come back have escaped.)
+        let escaped = nx > self.bail_sq || !nx.is_finite();
+        (escaped && self.k < max_iter && self.in_f64()).then(|| Exit::Escaped(self.k, x.to_f64()))
     }
 }
 
@@ -1513,15 +1544,7 @@ fn drive<'a, S: Scheme>(
     memo: &mut JumpMemo<'a>,
 ) -> Exit {
     loop {
-        let mut nd = Fx::ZERO;
-        px.delta.norm_sqr_into(&mut nd);
-        // (A tiny Fx delta converts to 0.0, which `f64_ok` would take for an exact zero.)
-        let in_f64 = if nd.is_zero() {
-            px.dc_tiny.is_none()
-        } else {
-            nd.to_f64() >= F64_LOW && px.f64_ok(nd.to_f64(), F64_LOW)
-        };
-        let e = if in_f64 {
+        let e = if px.in_f64() {
             run::<S, f64>(rc, px.bail_sq, d64, px, vector, memo)
         } else {
             run::<S, Fx>(rc, px.bail_sq, dfx, px, false, memo)
@@ -2223,6 +2246,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             // next pixel. Either way until a pixel is ready for plain steps.
             let mut placed = false;
             let lm = &mut machines[i];
+            // A pixel back from its lane: one that escaped there finishes here, without the
+            // scalar code's setup (on 1e14, where pixels live ~190 steps, most returns).
+            let mut back = slots[i].is_some();
             loop {
                 let slot = match &mut slots[i] {
                     Some(s) => {
@@ -2240,7 +2266,17 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     }
                     None => break,
                 };
-                let e = drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector, memo);
+                let fast = back
+                    .then(|| {
+                        slot.px
+                            .escape_now(&p.reference(slot.px.j).orbit.f64, max_iter)
+                    })
+                    .flatten();
+                back = false;
+                let e = match fast {
+                    Some(e) => e,
+                    None => drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector, memo),
+                };
                 if matches!(e, Exit::Handoff) {
                     let px = &slot.px;
                     delta = Cx::new(
@@ -2632,6 +2668,75 @@ mod tests {
     /// due to scalar code, where they took a short jump that a lane would have stepped (a
     /// pixel of 1e50 ended 61 iterations apart with 8 lanes). A Picard minibrot view, where
     /// rebases and escapes are frequent.
+    /// `Pixel::escape_now` finishes pixels that come back from their lane without the scalar
+    /// code: wherever it answers, the scalar driver must give the same exit, count and `x`
+    /// bit for bit. The pixels go through the scalar code's handoffs and the plain steps a
+    /// lane takes in between, and both are asked at every index.
+    #[test]
+    fn an_escape_seen_in_a_lane_is_the_one_scalar_code_finds() {
+        use jungck_core::scheme::Picard;
+        let spec = test_spec(
+            SchemeKind::Picard,
+            "1",
+            "-1.759817130804847813610825010561798238244-0.012593310799749865383746631843264858450i",
+            "2e-14",
+            (24, 14),
+            4036,
+        );
+        let p = Prepared::new(&spec, DeepOptions::default(), 1 << 30, None).unwrap();
+        let rc = RowCtx::new(&p, None);
+        let mut m64 = f64_machine(&p.spec, p.c_f64);
+        let mut memo = JumpMemo::new();
+        let max_iter = spec.max_iter;
+        let (mut fast, mut none) = (0, 0);
+        for row in 0..spec.view.height {
+            for col in 0..spec.view.width {
+                let mut px = start_pixel(&p, &mut m64, row, col);
+                let mut d64 = DeltaMachine::<f64>::new(&spec.params, &px.dc_f64, &());
+                let mut dfx = DeltaMachine::<Fx>::new(&spec.params, &px.dc, &());
+                loop {
+                    let orbit = &p.reference(px.j).orbit.f64;
+                    let seen = px.escape_now(orbit, max_iter);
+                    let mut scalar = px.clone();
+                    let e = drive::<Picard>(&rc, &mut scalar, &mut d64, &mut dfx, true, &mut memo);
+                    match (&seen, &e) {
+                        (Some(Exit::Escaped(k, x)), Exit::Escaped(k2, x2)) => {
+                            assert_eq!(
+                                (k, x.0.to_bits(), x.1.to_bits()),
+                                (k2, x2.0.to_bits(), x2.1.to_bits())
+                            );
+                            fast += 1;
+                        }
+                        (Some(_), _) => panic!(
+                            "({row}, {col}) at {}: escape_now answered, scalar code did not escape",
+                            px.k
+                        ),
+                        (None, Exit::Escaped(..)) => none += 1,
+                        (None, _) => {}
+                    }
+                    if !matches!(e, Exit::Handoff) {
+                        break;
+                    }
+                    // A lane's plain step from the handoff.
+                    px = scalar;
+                    let orbit = &p.reference(px.j).orbit.f64;
+                    if px.m + 1 >= orbit.len() {
+                        continue;
+                    }
+                    d64.set_delta(&Cx::new(px.delta.re.to_f64(), px.delta.im.to_f64()));
+                    d64.step::<Picard>(&orbit[px.m]);
+                    let d = d64.delta();
+                    px.delta = Cx::new(Fx::from(d.re), Fx::from(d.im));
+                    (px.m, px.k) = (px.m + 1, px.k + 1);
+                }
+            }
+        }
+        // (Not vacuous: it answers for a third of the pixels; the others escape within the
+        // scalar code's own steps.)
+        eprintln!("escape_now answered for {fast} pixels, scalar code alone for {none}");
+        assert!(fast > 50, "{fast}");
+    }
+
     #[test]
     fn a_pixel_does_not_depend_on_its_lane_neighbours() {
         let spec = test_spec(
