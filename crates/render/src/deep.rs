@@ -2663,11 +2663,6 @@ mod tests {
         (p, one.3, one.4)
     }
 
-    /// Every pixel's path is its own, whatever its lane neighbours do. Lanes meet each other's
-    /// events at the ends of shared runs; once a neighbour's escape sent lanes with a rebase
-    /// due to scalar code, where they took a short jump that a lane would have stepped (a
-    /// pixel of 1e50 ended 61 iterations apart with 8 lanes). A Picard minibrot view, where
-    /// rebases and escapes are frequent.
     /// `Pixel::escape_now` finishes pixels that come back from their lane without the scalar
     /// code: wherever it answers, the scalar driver must give the same exit, count and `x`
     /// bit for bit. The pixels go through the scalar code's handoffs and the plain steps a
@@ -2737,6 +2732,11 @@ mod tests {
         assert!(fast > 50, "{fast}");
     }
 
+    /// Every pixel's path is its own, whatever its lane neighbours do. Lanes meet each other's
+    /// events at the ends of shared runs; once a neighbour's escape sent lanes with a rebase
+    /// due to scalar code, where they took a short jump that a lane would have stepped (a
+    /// pixel of 1e50 ended 61 iterations apart with 8 lanes). A Picard minibrot view, where
+    /// rebases and escapes are frequent.
     #[test]
     fn a_pixel_does_not_depend_on_its_lane_neighbours() {
         let spec = test_spec(
