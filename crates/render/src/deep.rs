@@ -1237,7 +1237,8 @@ impl Pixel {
         if nd.is_zero() {
             self.dc_tiny.is_none()
         } else {
-            nd.to_f64() >= F64_LOW && self.f64_ok(nd.to_f64(), F64_LOW)
+            let nd = nd.to_f64();
+            nd >= F64_LOW && self.f64_ok(nd, F64_LOW)
         }
     }
 
@@ -1247,10 +1248,12 @@ impl Pixel {
     /// where scalar code would do anything else, and then it runs.
     #[inline(always)]
     fn escape_now(&self, orbit: &[RefStep<f64>], max_iter: u32) -> Option<Exit> {
-        let step = orbit.get(self.m).filter(|_| self.m + 1 < orbit.len())?;
+        if self.m + 1 >= orbit.len() {
+            return None;
+        }
         let delta = Cx::new(self.delta.re.to_f64(), self.delta.im.to_f64());
         let mut x = Cx::<f64>::zero(&());
-        x.assign_add(&step.x, &delta);
+        x.assign_add(&orbit[self.m].x, &delta);
         let mut nx = 0.0;
         x.norm_sqr_into(&mut nx);
         // (The cheap test first: most lanes that come back have escaped.)
@@ -2246,15 +2249,13 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             // next pixel. Either way until a pixel is ready for plain steps.
             let mut placed = false;
             let lm = &mut machines[i];
-            // A pixel back from its lane: one that escaped there finishes here, without the
-            // scalar code's setup (on 1e14, where pixels live ~190 steps, most returns).
-            let mut back = slots[i].is_some();
             loop {
-                let slot = match &mut slots[i] {
+                // (`back`: the pixel came back from its lane, only ever on the first pass.)
+                let (slot, back) = match &mut slots[i] {
                     Some(s) => {
                         s.px.delta =
                             Cx::new(Fx::from(delta.re.lane(i)), Fx::from(delta.im.lane(i)));
-                        s
+                        (s, true)
                     }
                     None if next < width => {
                         let col = next;
@@ -2262,21 +2263,21 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                         let px = start_pixel(p, &mut m64, row, col);
                         lm.d64.set_dc(&px.dc_f64);
                         lm.dfx.set_dc(&px.dc);
-                        slots[i].insert(Slot { px, col })
+                        (slots[i].insert(Slot { px, col }), false)
                     }
                     None => break,
                 };
-                let fast = back
-                    .then(|| {
-                        slot.px
-                            .escape_now(&p.reference(slot.px.j).orbit.f64, max_iter)
-                    })
-                    .flatten();
-                back = false;
-                let e = match fast {
-                    Some(e) => e,
-                    None => drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector, memo),
+                // One that escaped there finishes here, without the scalar code's setup (on
+                // 1e14, where pixels live ~190 steps, most returns).
+                let fast = if back {
+                    slot.px
+                        .escape_now(&p.reference(slot.px.j).orbit.f64, max_iter)
+                } else {
+                    None
                 };
+                let e = fast.unwrap_or_else(|| {
+                    drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector, memo)
+                });
                 if matches!(e, Exit::Handoff) {
                     let px = &slot.px;
                     delta = Cx::new(
