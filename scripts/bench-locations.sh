@@ -7,6 +7,11 @@
 #
 #   [CHECK=N] scripts/bench-locations.sh [DIR] [--no-check]
 #
+# Before and after the views it prints a host-speed probe: the 1e14 view at 320x180 on one
+# thread, the fastest of three runs. This VM's speed swings by 60 % from hour to hour (other
+# tenants), and every view's time moves with the probe, so compare rounds whose probes agree
+# (same binary: the probe is the build under test).
+#
 # Needs the release binary (cargo build --release -p jungck-cli) and python3 (for 2/zoom).
 set -euo pipefail
 dir=${1:-../shared/bench-locations}
@@ -15,10 +20,10 @@ bin=${JUNGCK:-target/release/jungck}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 n=${CHECK:-100}
-printf '%-13s %9s %8s  %s\n' view max_iter wall "MPFR check (sample of $n pixels)"
-for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
-  t="$dir/$f.toml"
-  [ -f "$t" ] || continue
+now() { date +%s.%N; }
+# view_args FILE: sets `args` (the view's CLI arguments) and `it` (its max_iter).
+view_args() {
+  local t=$1 re im zoom radius c
   re=$(grep '^real' "$t" | cut -d'"' -f2)
   im=$(grep '^imag' "$t" | cut -d'"' -f2)
   zoom=$(grep '^zoom' "$t" | cut -d'"' -f2)
@@ -26,9 +31,29 @@ for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
   radius=$(python3 -c "from decimal import Decimal as D, getcontext as g; g().prec=60; print(D(2)/D('$zoom'))")
   case $im in -*) c="$re${im}i" ;; *) c="$re+${im}i" ;; esac
   args=(mandelbrot --scheme picard "--center=$c" --radius "$radius" --max-iter "$it" -q)
-  start=$(date +%s.%N)
+}
+probe() {
+  [ -f "$dir/1e14.toml" ] || return 0
+  view_args "$dir/1e14.toml"
+  local best=
+  for _ in 1 2 3; do
+    local s e
+    s=$(now)
+    RAYON_NUM_THREADS=1 "$bin" "${args[@]}" --width 320 --height 180 --out "$out/probe.png"
+    e=$(now)
+    best=$(python3 -c "print(min(x for x in [$e - $s, ${best:-1e9}]))")
+  done
+  python3 -c "print(f'host probe ($1): 1e14 at 320x180, one thread, {1000 * $best:.1f} ms')"
+}
+probe before
+printf '%-13s %9s %8s  %s\n' view max_iter wall "MPFR check (sample of $n pixels)"
+for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
+  t="$dir/$f.toml"
+  [ -f "$t" ] || continue
+  view_args "$t"
+  start=$(now)
   "$bin" "${args[@]}" --width 1280 --height 720 --out "$out/$f.png"
-  wall=$(python3 -c "print(f'{$(date +%s.%N) - $start:.2f}')")
+  wall=$(python3 -c "print(f'{$(now) - $start:.2f}')")
   verdict=skipped
   if [ "$check" != --no-check ]; then
     verdict=$("$bin" "${args[@]}" --width 1280 --height 720 --out "$out/$f.png" --check-mpfr "$n" \
@@ -36,3 +61,4 @@ for f in shallow 1e14 1e50 5e113 4e533 5e227 1e1086; do
   fi
   printf '%-13s %9s %7ss  %s\n' "$f" "$it" "$wall" "$verdict"
 done
+probe after
