@@ -8,9 +8,9 @@
 #   [CHECK=N] scripts/bench-locations.sh [DIR] [--no-check]
 #
 # Before and after the views it prints a host-speed probe: the 1e14 view at 320x180 on one
-# thread, the fastest of three runs. This VM's speed swings by 60 % from hour to hour (other
-# tenants), and every view's time moves with the probe, so compare rounds whose probes agree
-# (same binary: the probe is the build under test).
+# thread, the fastest of three runs. This VM's speed swings by up to 60 % within minutes, and
+# every view's time moves with the probe, so compare rounds whose probes agree (of the same
+# binary: the probe is the build under test).
 #
 # Needs the release binary (cargo build --release -p jungck-cli) and python3 (for 2/zoom).
 set -euo pipefail
@@ -41,7 +41,7 @@ probe() {
     s=$(now)
     RAYON_NUM_THREADS=1 "$bin" "${args[@]}" --width 320 --height 180 --out "$out/probe.png"
     e=$(now)
-    best=$(python3 -c "print(min(x for x in [$e - $s, ${best:-1e9}]))")
+    best=$(python3 -c "print(min($e - $s, ${best:-1e9}))")
   done
   python3 -c "print(f'host probe ($1): 1e14 at 320x180, one thread, {1000 * $best:.1f} ms')"
 }
