@@ -1252,14 +1252,20 @@ impl Pixel {
             return None;
         }
         let delta = Cx::new(self.delta.re.to_f64(), self.delta.im.to_f64());
-        let mut x = Cx::<f64>::zero(&());
-        x.assign_add(&orbit[self.m].x, &delta);
-        let mut nx = 0.0;
-        x.norm_sqr_into(&mut nx);
+        let (mut x, mut nx) = (Cx::<f64>::zero(&()), 0.0);
         // (The cheap test first: most lanes that come back have escaped.)
-        let escaped = nx > self.bail_sq || !nx.is_finite();
+        let escaped = escape_test(&mut x, &mut nx, &orbit[self.m].x, &delta, &self.bail_sq);
         (escaped && self.k < max_iter && self.in_f64()).then(|| Exit::Escaped(self.k, x.to_f64()))
     }
+}
+
+/// `x = X + δ`, and whether it escapes (`|x|² > bail`, or not finite): the scalar loop's
+/// escape test ([`run`]), also asked by [`Pixel::escape_now`], which must answer as it does.
+#[inline(always)]
+fn escape_test<R: Num>(x: &mut Cx<R>, nx: &mut R, xm: &Cx<R>, delta: &Cx<R>, bail: &R) -> bool {
+    x.assign_add(xm, delta);
+    x.norm_sqr_into(nx);
+    *nx > *bail || !nx.is_finite()
 }
 
 enum Exit {
@@ -1390,9 +1396,7 @@ fn run<'a, S: Scheme, R: Num>(
         // operations) are skipped.
         let quiet = !R::IS_F64 && quiet_x2[m] < quiet_bail && nd < quiet_nd;
         if !quiet {
-            x.assign_add(&orbit[m].x, dm.delta());
-            x.norm_sqr_into(&mut nx);
-            if nx > bail || !nx.is_finite() {
+            if escape_test(&mut x, &mut nx, &orbit[m].x, dm.delta(), &bail) {
                 break Exit::Escaped(k, x.to_f64());
             }
         }
