@@ -2274,8 +2274,12 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 // One that escaped there finishes here, without the scalar code's setup (on
                 // 1e14, where pixels live ~190 steps, most returns).
                 let fast = if back {
-                    slot.px
-                        .escape_now(&p.reference(slot.px.j).orbit.f64, max_iter)
+                    // (The lane's orbit is its pixel's: the loop below keeps them in step.)
+                    debug_assert!(std::ptr::eq(
+                        orbits[i],
+                        &p.reference(slot.px.j).orbit.f64[..]
+                    ));
+                    slot.px.escape_now(orbits[i], max_iter)
                 } else {
                     None
                 };
