@@ -1395,10 +1395,8 @@ fn run<'a, S: Scheme, R: Num>(
         // near a point it would rebase onto or glitch at, so those tests (a dozen `Fx`
         // operations) are skipped.
         let quiet = !R::IS_F64 && quiet_x2[m] < quiet_bail && nd < quiet_nd;
-        if !quiet {
-            if escape_test(&mut x, &mut nx, &orbit[m].x, dm.delta(), &bail) {
-                break Exit::Escaped(k, x.to_f64());
-            }
+        if !quiet && escape_test(&mut x, &mut nx, &orbit[m].x, dm.delta(), &bail) {
+            break Exit::Escaped(k, x.to_f64());
         }
         // (A tube around a cyclic reference holds for ever, see `settle_radii`.)
         if !settle.is_empty()
