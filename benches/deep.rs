@@ -16,8 +16,7 @@ mod common;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use jungck::core::{Decimal, SchemeKind, SchemeParams};
-use jungck::render::deep::{Prepared, render_deep};
-use jungck::render::{DeepOptions, Engine, Partial, RenderControl, RenderSpec};
+use jungck::render::{Engine, RenderOptions, RenderSpec, Renderer};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -34,20 +33,20 @@ fn spec(kind: SchemeKind, center: &str, radius: &str, w: u32, h: u32, it: u32) -
     common::spec(&params, common::mandel(), center, radius, w, h, it)
 }
 
-fn run(s: &RenderSpec, opts: DeepOptions) -> u64 {
-    render_deep(black_box(s), opts, LIMIT).unwrap().0.iterations
+fn run(s: &RenderSpec, opts: RenderOptions) -> u64 {
+    let r = Renderer::new(black_box(s), &opts, None).unwrap();
+    r.render().unwrap().iterations
 }
 
-fn engine(engine: Engine) -> DeepOptions {
-    DeepOptions {
-        engine,
-        ..DeepOptions::default()
+fn engine(engine: Engine) -> RenderOptions {
+    RenderOptions {
+        memory_limit: LIMIT,
+        ..RenderOptions::engine(engine)
     }
 }
 
-/// The `4e533` location of `../shared/bench-locations` with every digit of its centre (copied:
-/// benches do not read outside the repository; a centre cut to 190 digits, as here before
-/// 2026-12-16, is another place at this radius, where all pixels had the same count).
+/// The `4e533` location of `benches/locations` with every digit of its centre (a centre cut
+/// to 190 digits is another place at this radius, where all pixels have the same count).
 const LOC_4E533: (&str, &str) = (
     "-1.7691083304074772808923062435577784835600639118623400650778788340418929715985908084423\
      4601990886820204375798539711744042815186207867460953613415842432757944592767829349335811\
@@ -105,18 +104,9 @@ fn bla_vs_perturbation(c: &mut Criterion) {
     // The kernels: the reference (one period of the nucleus, the same for both) and the BLA
     // table are computed once, outside the timed loop.
     for e in [Engine::Bla, Engine::Perturbation] {
-        let opts = DeepOptions {
-            engine: e,
-            ..DeepOptions::default()
-        };
-        let mut prep = Prepared::new(&s, opts, LIMIT, None).unwrap();
+        let prep = Renderer::new(&s, &engine(e), None).unwrap();
         g.bench_function(e.name(), |b| {
-            b.iter(|| {
-                let mut partial = Partial::new_unchecked(&s);
-                prep.render_into(&mut partial, &RenderControl::default())
-                    .unwrap();
-                black_box(partial.into_counts().iterations)
-            })
+            b.iter(|| black_box(prep.render().unwrap().iterations))
         });
     }
     g.finish();
@@ -131,18 +121,16 @@ fn perturbation_rate(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(8));
     for kind in [SchemeKind::Picard, SchemeKind::Ishikawa] {
         // Inside the set near c = i at 1e-20: every pixel runs max_iter plain steps, with
-        // settling off (on, every pixel settles at its first step: from 2026-12-17 to
-        // 2026-12-21 this bench timed 0 steps, and printed a rate of 0).
+        // settling off (on, every pixel settles at its first step, and the bench would time
+        // no steps at all).
         let center = if kind == SchemeKind::Picard {
             "-0.1+0.75i"
         } else {
             "0+1i"
         };
         let s = spec(kind, center, "1e-20", 64, 48, 4000);
-        let opts = DeepOptions {
-            settle: false,
-            ..engine(Engine::Perturbation)
-        };
+        let mut opts = engine(Engine::Perturbation);
+        opts.deep.settle = false;
         let steps = pool.install(|| run(&s, opts));
         let all = u64::from(s.view.width * s.view.height * s.max_iter);
         assert!(

@@ -7,7 +7,19 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use jungck::core::{ComplexDecimal, SchemeParams};
-use jungck::render::{EngineOptions, Plane, RenderSpec, View, render};
+use jungck::render::{
+    Counts, Engine, EngineOptions, Plane, RenderError, RenderOptions, RenderSpec, Renderer, View,
+};
+
+/// The counts of the `f64` engine with `opts`, through the renderer.
+fn render(s: &RenderSpec, opts: EngineOptions, limit: u64) -> Result<Counts, RenderError> {
+    let o = RenderOptions {
+        f64: opts,
+        memory_limit: limit,
+        ..RenderOptions::engine(Engine::F64)
+    };
+    Renderer::new(s, &o, None)?.render()
+}
 use num_complex::Complex64;
 use std::hint::black_box;
 use std::time::Duration;

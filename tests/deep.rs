@@ -13,8 +13,9 @@ use common::{mandel, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::points::{Class, fixed_points};
 use jungck::mpfr::reference::MIN_CYCLE_STEPS;
-use jungck::render::deep::{DeepError, Prepared, render_deep};
-use jungck::render::{Counts, DeepOptions, Engine, Plane, RenderSpec};
+use jungck::render::{
+    Counts, DeepError, DeepOptions, DeepStats, Engine, Plane, RenderOptions, RenderSpec, Renderer,
+};
 
 const LIMIT: u64 = 4 << 30;
 
@@ -23,15 +24,45 @@ fn params(kind: SchemeKind, n: u32, a: &str, b: &str) -> SchemeParams {
     SchemeParams::new(kind, n, d(a), d(b), d("1")).unwrap()
 }
 
-fn opts(engine: Engine) -> DeepOptions {
-    DeepOptions {
-        engine,
-        ..DeepOptions::default()
+fn opts(engine: Engine) -> RenderOptions {
+    RenderOptions {
+        memory_limit: LIMIT,
+        ..RenderOptions::engine(engine)
     }
 }
 
+/// `engine` with its deep settings changed by `f`.
+fn tuned(engine: Engine, f: impl FnOnce(&mut DeepOptions)) -> RenderOptions {
+    let mut o = opts(engine);
+    f(&mut o.deep);
+    o
+}
+
+/// `spec` prepared with `o` under `limit` bytes.
+fn prepare(s: &RenderSpec, o: RenderOptions, limit: u64) -> Result<Renderer, DeepError> {
+    Renderer::new(
+        s,
+        &RenderOptions {
+            memory_limit: limit,
+            ..o
+        },
+        None,
+    )
+}
+
+/// The counts and the deep engine's statistics of `spec`.
+fn render_deep(
+    s: &RenderSpec,
+    o: RenderOptions,
+    limit: u64,
+) -> Result<(Counts, DeepStats), DeepError> {
+    let r = prepare(s, o, limit)?;
+    let counts = r.render()?;
+    Ok((counts, r.stats().deep.expect("a deep engine")))
+}
+
 fn render(s: &RenderSpec, engine: Engine) -> Counts {
-    render_deep(s, opts(engine), LIMIT).unwrap().0
+    prepare(s, opts(engine), LIMIT).unwrap().render().unwrap()
 }
 
 fn disagreement(a: &Counts, b: &Counts) -> f64 {
@@ -60,10 +91,7 @@ fn cross_validate(name: &str, s: &RenderSpec, min_distinct: usize) -> Counts {
         (Engine::Bla, false),
         (Engine::Bla, true),
     ] {
-        let o = DeepOptions {
-            series,
-            ..opts(engine)
-        };
+        let o = tuned(engine, |d| d.series = series);
         let (got, stats) = render_deep(s, o, LIMIT).unwrap();
         let rate = disagreement(&truth, &got);
         eprintln!(
@@ -303,10 +331,7 @@ fn pixels_go_round_a_cyclic_reference_and_match_mpfr() {
             .all(|&l| l < s.max_iter as usize)
     );
     for engine in [Engine::Perturbation, Engine::Bla] {
-        let o = DeepOptions {
-            settle: false,
-            ..opts(engine)
-        };
+        let o = tuned(engine, |d| d.settle = false);
         let (got, st) = render_deep(&s, o, LIMIT).unwrap();
         assert_eq!(st.settled_pixels, 0);
         assert!(got.counts.contains(&s.max_iter));
@@ -348,11 +373,11 @@ fn mann_1e60_rebases_onto_critical_point_references() {
     let p = params(SchemeKind::Mann, 2, "0.6", "1");
     let c = boundary_point(&p, ("0", "0"), ("-3", "5"), "1e-60", 3000);
     let s = spec(&p, mandel(), &c, "1e-60", 24, 18, 3000);
-    let prep = Prepared::new(&s, opts(Engine::Bla), LIMIT, None).unwrap();
+    let prep = prepare(&s, opts(Engine::Bla), LIMIT).unwrap();
     assert_eq!(
-        prep.stats().reference_steps.len(),
-        0,
-        "none before the pixels"
+        prep.stats().deep.unwrap().reference_steps.len(),
+        1,
+        "only the main one before the pixels"
     );
     let (_, stats) = render_deep(&s, opts(Engine::Bla), LIMIT).unwrap();
     eprintln!("references computed: {:?}", stats.reference_steps);
@@ -398,10 +423,7 @@ fn glitch_correction_either_way_agrees_with_mpfr() {
     let with = render_deep(&s, opts(Engine::Perturbation), LIMIT).unwrap();
     let without = render_deep(
         &s,
-        DeepOptions {
-            critical_references: false,
-            ..opts(Engine::Perturbation)
-        },
+        tuned(Engine::Perturbation, |d| d.critical_references = false),
         LIMIT,
     )
     .unwrap();
@@ -424,7 +446,7 @@ fn shallow_views_agree_with_mpfr_and_the_f64_engine() {
     for e in [Engine::Perturbation, Engine::Bla] {
         assert!(disagreement(&truth, &render(&s, e)) <= 0.005, "{e:?}");
     }
-    let f64_counts = jungck::render::render(&s, Default::default(), LIMIT).unwrap();
+    let f64_counts = render(&s, Engine::F64);
     assert!(disagreement(&truth, &f64_counts) <= 0.005);
 }
 
@@ -449,24 +471,21 @@ fn the_same_bytes_whatever_the_thread_count() {
 fn impossible_requests_are_refused_with_the_number() {
     let p = params(SchemeKind::Picard, 2, "1", "1");
     let s = spec(&p, mandel(), "0+1i", "1e-100", 16, 16, 1000);
-    let low = DeepOptions {
-        precision: Some(100),
-        ..opts(Engine::Bla)
-    };
-    match Prepared::new(&s, low, LIMIT, None) {
+    let low = tuned(Engine::Bla, |d| d.precision = Some(100));
+    match prepare(&s, low, LIMIT) {
         Err(DeepError::PrecisionTooLow { given: 100, need }) => assert!(need > 332),
         other => panic!("{:?}", other.err()),
     }
     let long = spec(&p, mandel(), "0+1i", "1e-100", 16, 16, 100_000_000);
-    match Prepared::new(&long, opts(Engine::Bla), 1 << 30, None) {
+    match prepare(&long, opts(Engine::Bla), 1 << 30) {
         Err(e @ DeepError::TooLarge { .. }) => assert!(e.to_string().contains("MiB")),
         other => panic!("{:?}", other.err()),
     }
     // A centre with 100 000 digits: the precision follows the radius, not the digits.
     let digits = format!("-1.{}", "3".repeat(100_000));
     let s = spec(&p, mandel(), &digits, "1e-30", 4, 4, 100);
-    let prep = Prepared::new(&s, opts(Engine::Bla), LIMIT, None).unwrap();
-    assert!(prep.bits() < 300, "{}", prep.bits());
+    let prep = prepare(&s, opts(Engine::Bla), LIMIT).unwrap();
+    assert!(prep.bits().unwrap() < 300, "{:?}", prep.bits());
 }
 
 /// The memory limit refuses what the orbits cannot fit, before computing them; a BLA table
@@ -480,15 +499,12 @@ fn tables_fit_the_memory_left_by_the_orbits() {
     // a short cycle is stored several rounds, but never past max_iter). Its four orbits are counted at max_iter (~190 kB each) before they are
     // computed; at the smallest limit that admits them (to 8 KiB) no table fits beside them.
     let s = repelling_julia_view("1e-30", 1000);
-    let plain = DeepOptions {
-        series: false,
-        ..opts(Engine::Bla)
-    };
+    let plain = tuned(Engine::Bla, |d| d.series = false);
     let small = (64..)
         .map(|k| k << 13)
-        .find(|&l| Prepared::new(&s, plain, l, None).is_ok())
+        .find(|&l| prepare(&s, plain, l).is_ok())
         .unwrap();
-    match Prepared::new(&s, plain, small - (8 << 10), None) {
+    match prepare(&s, plain, small - (8 << 10)) {
         Err(e @ DeepError::TooLarge { .. }) => {
             assert!(e.to_string().contains("orbits"), "{e}")
         }
@@ -498,10 +514,7 @@ fn tables_fit_the_memory_left_by_the_orbits() {
     assert!(st.reference_steps[0] <= 1000, "{:?}", st.reference_steps);
     assert_eq!(st.tables_skipped as usize, st.reference_steps.len());
     assert_eq!((st.bla_jumps, st.bla_steps), (0, 0));
-    let pert = DeepOptions {
-        series: false,
-        ..opts(Engine::Perturbation)
-    };
+    let pert = tuned(Engine::Perturbation, |d| d.series = false);
     let (reference, _) = render_deep(&s, pert, LIMIT).unwrap();
     assert!(distinct(&reference) >= 4, "the view must have structure");
     assert_eq!(skipped.counts, reference.counts);

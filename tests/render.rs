@@ -1,5 +1,5 @@
 //! The f64 render engine against MPFR per pixel (the arbiter), against the scalar f64 machine
-//! bit for bit, and on the special cases of the seed notes.
+//! bit for bit, and on the special cases of the paper's parameters (`c = −5`, unit weights, Mann).
 
 mod common;
 
@@ -10,9 +10,21 @@ use jungck::core::real::Real;
 use jungck::core::{Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::Mpfr;
 use jungck::render::engine::count_scalar;
-use jungck::render::{EngineOptions, Isa, Plane, RenderSpec, render};
+use jungck::render::{
+    Counts, Engine, EngineOptions, Isa, Plane, RenderError, RenderOptions, RenderSpec, Renderer,
+};
 
 const LIMIT: u64 = 1 << 30;
+
+/// The counts of the `f64` engine with `opts`, through the renderer.
+fn render(s: &RenderSpec, opts: EngineOptions, limit: u64) -> Result<Counts, RenderError> {
+    let o = RenderOptions {
+        f64: opts,
+        memory_limit: limit,
+        ..RenderOptions::engine(Engine::F64)
+    };
+    Renderer::new(s, &o, None)?.render()
+}
 
 /// The contract's count of one pixel by MPFR at `bits`, from the identical f64 point.
 fn mpfr_count(s: &RenderSpec, point: (f64, f64), bits: u32) -> u32 {

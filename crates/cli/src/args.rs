@@ -105,6 +105,18 @@ pub fn parse_precision(s: &str) -> Result<u32, String> {
     Ok(check_precision(v).expect("in range"))
 }
 
+/// An image side: 1 to [`jungck_render::view::MAX_SIDE`] pixels.
+pub fn parse_side(s: &str) -> Result<u32, String> {
+    let max = jungck_render::view::MAX_SIDE;
+    parse_whole(s, 1, u64::from(max), " of pixels").map(|v| v as u32)
+}
+
+/// The largest count of a render, or the steps after which a convergence study gives up: 1 to
+/// `u32::MAX − 1` (a render's count `max_iter` means "did not escape").
+pub fn parse_max_iter(s: &str) -> Result<u32, String> {
+    parse_whole(s, 1, u64::from(u32::MAX - 1), "").map(|v| v as u32)
+}
+
 pub fn parse_digits(s: &str) -> Result<u32, String> {
     parse_whole(s, 1, u64::from(MAX_DIGITS), " of decimal digits").map(|v| v as u32)
 }

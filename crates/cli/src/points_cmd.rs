@@ -27,10 +27,6 @@ fn parse_period(s: &str) -> Result<u64, String> {
     parse_whole(s, 1, MAX_PERIOD, "")
 }
 
-fn parse_max_iter(s: &str) -> Result<u64, String> {
-    parse_whole(s, 1, crate::args::MAX_ITERATIONS, "")
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PointFormat {
     Table,
@@ -74,8 +70,8 @@ pub struct ConvergeArgs {
     #[arg(long, default_value = "1e-12", value_parser = parse_positive, allow_hyphen_values = true)]
     pub tol: Decimal,
     /// Give up after this many steps.
-    #[arg(long, default_value = "1000000", value_parser = parse_max_iter, allow_hyphen_values = true)]
-    pub max_iter: u64,
+    #[arg(long, default_value = "1000000", value_parser = crate::args::parse_max_iter, allow_hyphen_values = true)]
+    pub max_iter: u32,
 }
 
 #[derive(Args, Debug)]
@@ -243,7 +239,7 @@ pub fn converge(args: &ConvergeArgs) -> Result<()> {
     let p = args.common.scheme.params()?;
     check_out(&args.common)?;
     let digits = args.common.digits as usize;
-    let r = points::converge(&p, &args.c, &args.z0, &args.tol, args.max_iter)?;
+    let r = points::converge(&p, &args.c, &args.z0, &args.tol, u64::from(args.max_iter))?;
     let (iterations, index, ratio) = match r.outcome {
         ConvergenceOutcome::Converged {
             iterations,

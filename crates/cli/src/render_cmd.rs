@@ -2,7 +2,8 @@
 //! counts as NPY, and parameters embedded in the PNG so an image can be made again exactly.
 
 use crate::args::{
-    SchemeArgs, UsageError, check_outputs, parse_complex, parse_positive, parse_whole,
+    SchemeArgs, UsageError, check_outputs, parse_complex, parse_max_iter, parse_positive,
+    parse_precision, parse_side, parse_whole,
 };
 use crate::out::outln;
 use anyhow::{Context, Result};
@@ -12,27 +13,18 @@ use jungck_core::{SchemeKind, SchemeParams};
 use jungck_render::check::{CheckControl, check_against_mpfr};
 use jungck_render::checkpoint;
 use jungck_render::colour::{Colouring, Palette, Scale, colourize};
-use jungck_render::deep::Prepared;
 use jungck_render::frame::auto_frame;
 use jungck_render::npy::npy_u32;
 use jungck_render::pngmeta::{PARAMS_KEY, encode_png_with_text, read_png_text};
-use jungck_render::view::{MAX_SIDE, default_memory_limit};
+use jungck_render::view::default_memory_limit;
 use jungck_render::{
-    DeepOptions, Engine, EngineOptions, Partial, Plane, RenderControl, RenderSpec, View, render,
-    render_into,
+    DeepOptions, Engine, Partial, Plane, RenderControl, RenderError, RenderOptions, RenderSpec,
+    RenderStats, Renderer, View,
 };
 use std::path::{Path, PathBuf};
 
 /// Version of the parameter text stored in PNGs; newer files are refused with a clear error.
 const PARAMS_VERSION: u32 = 1;
-
-fn parse_side(s: &str) -> Result<u32, String> {
-    parse_whole(s, 1, u64::from(MAX_SIDE), " of pixels").map(|v| v as u32)
-}
-
-fn parse_max_iter(s: &str) -> Result<u32, String> {
-    parse_whole(s, 1, u64::from(u32::MAX - 1), "").map(|v| v as u32)
-}
 
 fn parse_palette(s: &str) -> Result<Palette, String> {
     s.parse()
@@ -159,16 +151,6 @@ fn parse_epsilon(s: &str) -> Result<f64, String> {
 
 fn parse_engine(s: &str) -> Result<Engine, String> {
     s.parse()
-}
-
-fn parse_precision(s: &str) -> Result<u32, String> {
-    parse_whole(
-        s,
-        u64::from(jungck_mpfr::MIN_PRECISION.max(53)),
-        u64::from(jungck_mpfr::MAX_PRECISION),
-        " bits",
-    )
-    .map(|v| v as u32)
 }
 
 /// `123`, `64K`, `512M`, `8G` (powers of 1024).
@@ -449,7 +431,9 @@ pub fn encode_job(job: &Job, counts: &jungck_render::Counts) -> Result<Vec<u8>> 
 
 /// Renders a job in one go (the paper's figures).
 pub fn render_job(job: &Job) -> Result<(Vec<u8>, jungck_render::Counts)> {
-    let counts = render(&job.spec, EngineOptions::default(), default_memory_limit())
+    let opts = RenderOptions::engine(Engine::F64);
+    let counts = Renderer::new(&job.spec, &opts, None)
+        .and_then(|r| r.render())
         .map_err(|e| UsageError(e.to_string()))?;
     let png = encode_job(job, &counts)?;
     Ok((png, counts))
@@ -458,26 +442,30 @@ pub fn render_job(job: &Job) -> Result<(Vec<u8>, jungck_render::Counts)> {
 /// Seconds between checkpoints of a long render.
 const CHECKPOINT_EVERY: std::time::Duration = std::time::Duration::from_secs(20);
 
-/// Renders `job` into `out` (and `counts_path`), resumable and interruptible: a checkpoint of
-/// the finished rows is kept beside the output while it runs and on Ctrl-C, and removed when
-/// the outputs are in place. Nothing is written over an output until the render is complete.
-fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArgs) -> Result<()> {
-    check_outputs(std::iter::once(out).chain(counts_path))?;
-    let limit = run.max_memory.unwrap_or_else(default_memory_limit);
-    let text = job.to_text();
-    let cp = checkpoint::checkpoint_path(out);
-    let engine = run.engine.resolve(&job.spec);
-    let mut partial = if engine == Engine::F64 {
-        Partial::new(&job.spec, limit).map_err(|e| UsageError(e.to_string()))?
-    } else {
-        job.spec
-            .view
-            .validate_common(limit)
-            .map_err(|e| UsageError(e.to_string()))?;
-        Partial::new_unchecked(&job.spec)
-    };
+impl RunArgs {
+    /// The renderer's options these arguments ask for.
+    pub fn render_options(&self) -> RenderOptions {
+        let deep = DeepOptions::default();
+        RenderOptions {
+            engine: self.engine,
+            deep: DeepOptions {
+                precision: self.precision,
+                bla_epsilon: self.bla_epsilon.unwrap_or(deep.bla_epsilon),
+                series: !self.no_series,
+                settle: !self.no_settle,
+                ..deep
+            },
+            memory_limit: self.max_memory.unwrap_or_else(default_memory_limit),
+            ..RenderOptions::default()
+        }
+    }
+}
+
+/// The checkpoint of an interrupted render of `job` if `--resume` asks for it and there is
+/// one; an empty render otherwise.
+fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs) -> Result<Partial> {
     if run.resume {
-        match std::fs::read(&cp) {
+        match std::fs::read(cp) {
             Ok(bytes) => {
                 let (saved, p) = checkpoint::load(&bytes)
                     .map_err(|e| UsageError(format!("{}: {e}", cp.display())))?;
@@ -489,7 +477,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
                     ))
                     .into());
                 }
-                partial = p;
+                return Ok(p);
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 if !run.quiet {
@@ -502,42 +490,45 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
             Err(e) => return Err(UsageError(format!("cannot read {}: {e}", cp.display())).into()),
         }
     }
+    Ok(Partial::new_unchecked(&job.spec))
+}
+
+/// Renders `job` into `out` (and `counts_path`), resumable and interruptible: a checkpoint of
+/// the finished rows is kept beside the output while it runs and on Ctrl-C, and removed when
+/// the outputs are in place. Nothing is written over an output until the render is complete.
+fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArgs) -> Result<()> {
+    check_outputs(std::iter::once(out).chain(counts_path))?;
+    let opts = run.render_options();
+    let text = job.to_text();
+    let cp = checkpoint::checkpoint_path(out);
+    // The image's size and memory first: the checkpoint is read into an image of the view.
+    job.spec
+        .view
+        .validate_common(opts.memory_limit)
+        .map_err(|e| UsageError(e.to_string()))?;
+    let mut partial = resume_state(job, &cp, &text, run)?;
     install_interrupt_handler();
     let start = std::time::Instant::now();
-    let mut deep = if engine == Engine::F64 {
-        None
-    } else {
-        let opts = DeepOptions {
-            engine,
-            precision: run.precision,
-            bla_epsilon: run
-                .bla_epsilon
-                .unwrap_or(DeepOptions::default().bla_epsilon),
-            series: !run.no_series,
-            settle: !run.no_settle,
-            ..DeepOptions::default()
-        };
-        if run.verbose {
-            eprintln!("computing the reference orbits ({} engine)", engine.name());
-        }
-        match Prepared::new(&job.spec, opts, limit, Some(&CANCEL)) {
-            Ok(p) => Some(p),
-            Err(jungck_render::DeepError::Cancelled) => {
-                return Err(Interrupted {
-                    done: partial.rows_done(),
-                    total: partial.done.len(),
-                    checkpoint: "(nothing: interrupted before the first row)".into(),
-                }
-                .into());
-            }
-            Err(e) => return Err(UsageError(e.to_string()).into()),
-        }
-    };
-    let ref_secs = start.elapsed().as_secs_f64();
-    let skipped_early = deep.as_ref().map_or(0, |p| p.stats().tables_skipped);
-    if let Some(p) = &deep {
-        warn_skipped_tables(p.stats(), 0, limit);
+    if run.verbose && opts.engine.resolve(&job.spec) != Engine::F64 {
+        eprintln!(
+            "computing the reference orbits ({} engine)",
+            opts.engine.resolve(&job.spec).name()
+        );
     }
+    let renderer = match Renderer::new(&job.spec, &opts, Some(&CANCEL)) {
+        Ok(r) => r,
+        Err(RenderError::Cancelled) => {
+            return Err(Interrupted {
+                done: partial.rows_done(),
+                total: partial.done.len(),
+                checkpoint: "(nothing: interrupted before the first row)".into(),
+            }
+            .into());
+        }
+        Err(e) => return Err(UsageError(e.to_string()).into()),
+    };
+    let skipped_early = renderer.stats().deep.map_or(0, |d| d.tables_skipped);
+    warn_skipped_tables(&renderer.stats(), 0, opts.memory_limit);
     let total = partial.done.len();
     let bar = std::sync::OnceLock::<indicatif::ProgressBar>::new();
     let last_cp = std::sync::Mutex::new(std::time::Instant::now());
@@ -558,12 +549,11 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     let ctl = RenderControl {
         cancel: Some(&CANCEL),
         after_batch: Some(&after),
+        ..RenderControl::default()
     };
-    let complete = match deep.as_mut() {
-        None => render_into(&job.spec, EngineOptions::default(), &mut partial, &ctl),
-        Some(p) => p.render_into(&mut partial, &ctl),
-    }
-    .map_err(|e| UsageError(e.to_string()))?;
+    let complete = renderer
+        .render_into(&mut partial, &ctl)
+        .map_err(|e| UsageError(e.to_string()))?;
     if let Some(b) = bar.get() {
         b.finish_and_clear();
     }
@@ -590,56 +580,29 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     }
     jungck_render::write_bytes_atomic(out, &png)?;
     let _ = std::fs::remove_file(&cp);
-    if let Some(p) = &deep {
-        warn_skipped_tables(p.stats(), skipped_early, limit);
-    }
+    let stats = renderer.stats();
+    warn_skipped_tables(&stats, skipped_early, opts.memory_limit);
     if run.verbose {
-        let (secs, write_secs) = (render_secs, start.elapsed().as_secs_f64() - render_secs);
-        let kernel = match &deep {
-            None => jungck_render::engine::KernelChoice::select(jungck_render::Isa::Auto)
-                .name()
-                .to_string(),
-            Some(p) => format!("{} at {} bits", engine.name(), p.bits()),
-        };
+        let write_secs = start.elapsed().as_secs_f64() - render_secs;
         eprintln!(
-            "kernel {kernel}, {} threads, {}x{} pixels, {} iterations in {secs:.3} s ({:.3e} it/s); \
-             colouring and writing {write_secs:.3} s",
-            rayon::current_num_threads(),
+            "{stats}\n{}x{} pixels, {} iterations in {render_secs:.3} s ({:.3e} it/s); colouring \
+             and writing {write_secs:.3} s",
             counts.width,
             counts.height,
             counts.iterations,
-            counts.iterations as f64 / secs.max(1e-9)
+            counts.iterations as f64 / render_secs.max(1e-9)
         );
-        if let Some(p) = &deep {
-            let st = p.stats();
-            eprintln!(
-                "references: {} at {} (steps {:?}) in {ref_secs:.3} s; every pixel starts at \
-                 iteration {} (series); {} steps skipped by {} BLA jumps; glitches: {} pixels corrected by critical-point references, {} \
-                 recomputed in MPFR; {} interior pixels settled early",
-                st.reference_steps.len(),
-                match st.nucleus_period {
-                    Some(p) => format!("the nucleus of period {p} near the centre"),
-                    None => "the centre".into(),
-                },
-                st.reference_steps,
-                st.series_steps,
-                st.bla_steps,
-                st.bla_jumps,
-                st.corrected_pixels,
-                st.mpfr_pixels,
-                st.settled_pixels
-            );
-        }
     }
     if let Some(n) = run.check_mpfr {
-        check_mpfr(job, run, &counts, n, limit)?;
+        check_mpfr(job, run, &counts, n, opts.memory_limit)?;
     }
     Ok(())
 }
 
 /// Says so when references beyond the first `already` reported ran without a BLA table
 /// (it did not fit in the memory limit): the render is right but slower than it could be.
-fn warn_skipped_tables(st: &jungck_render::DeepStats, already: u32, limit: u64) {
+fn warn_skipped_tables(stats: &RenderStats, already: u32, limit: u64) {
+    let Some(st) = &stats.deep else { return };
     if st.tables_skipped > already {
         eprintln!(
             "warning: {} reference(s) run without a BLA table: the largest needs {} MiB, more \
@@ -686,7 +649,7 @@ fn check_mpfr(
     }
     let check = match outcome {
         Ok(Some(c)) => c,
-        Ok(None) | Err(jungck_render::DeepError::Cancelled) => {
+        Ok(None) | Err(RenderError::Cancelled) => {
             return Err(CheckInterrupted {
                 done: done.into_inner(),
                 total,

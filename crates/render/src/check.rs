@@ -3,12 +3,13 @@
 //! Direct per-pixel MPFR is the arbiter of every engine, but a whole deep view in MPFR takes
 //! hours (1e50 at 1280×720: about 18 core-hours). A uniform sample of a few hundred pixels
 //! takes seconds to minutes and estimates the share of pixels an engine gets wrong, with the
-//! pixel mapping, precision and escape test of the render itself (`deep::Prepared`), so a
+//! pixel mapping, precision and escape test of the render itself (an `mpfr` [`Renderer`]), so a
 //! disagreement is the engine's and not the check's. The sample is a fixed function of the
 //! image's size and the sample's, so the same pixels are checked for every engine and run.
 
-use crate::deep::{DeepError, DeepOptions, Engine, Prepared};
+use crate::deep::{DeepError, DeepOptions, Engine};
 use crate::engine::Counts;
+use crate::renderer::{RenderOptions, Renderer};
 use crate::view::RenderSpec;
 use rayon::prelude::*;
 use std::collections::BTreeSet;
@@ -107,12 +108,16 @@ pub fn check_against_mpfr(
         (w, h),
         "the counts are a render of this view"
     );
-    let opts = DeepOptions {
+    let opts = RenderOptions {
         engine: Engine::Mpfr,
-        precision,
-        ..DeepOptions::default()
+        deep: DeepOptions {
+            precision,
+            ..DeepOptions::default()
+        },
+        memory_limit,
+        ..RenderOptions::default()
     };
-    let prep = Prepared::new(spec, opts, memory_limit, ctl.cancel)?;
+    let prep = Renderer::new(spec, &opts, ctl.cancel)?;
     let pixels = sample_pixels(w, h, n);
     let cancelled = || ctl.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
     let done = AtomicUsize::new(0);
@@ -122,7 +127,7 @@ pub fn check_against_mpfr(
             if cancelled() {
                 return None;
             }
-            let k = prep.mpfr_count(row, col);
+            let k = prep.mpfr_count(row, col).expect("a deep engine");
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             if let Some(f) = ctl.after_pixel {
                 f(d);
@@ -149,7 +154,7 @@ pub fn check_against_mpfr(
         .collect();
     Ok(Some(MpfrCheck {
         sampled: pixels.len(),
-        bits: prep.bits(),
+        bits: prep.bits().expect("a deep engine"),
         disagreements,
     }))
 }

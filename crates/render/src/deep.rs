@@ -18,7 +18,7 @@
 //!   switching back and forth as the orbit demands, so shallow views pay nothing for depth;
 //! - with BLA, the longest table entry valid for `|δ|` replaces that many steps.
 
-use crate::engine::{Counts, Partial, RenderControl, Row, run_batches, smooth_value};
+use crate::engine::{Partial, RenderControl, Span, run_batches, run_rect, smooth_value};
 use crate::lanes::Simd;
 use crate::start::{Coef, CommonStart, StartBounds, common_start};
 use crate::view::{Plane, RenderSpec, ViewError};
@@ -104,8 +104,6 @@ impl std::str::FromStr for Engine {
 /// Settings of the deep engines that do not change what the counts mean.
 #[derive(Clone, Copy, Debug)]
 pub struct DeepOptions {
-    /// `Perturbation`, `Bla` or `Mpfr`.
-    pub engine: Engine,
     /// MPFR bits of the references (or of every pixel for `Mpfr`); automatic from the radius
     /// when `None`. A value below what the view needs is refused.
     pub precision: Option<u32>,
@@ -123,18 +121,23 @@ pub struct DeepOptions {
     /// ([`settle_radii`]); off, interior pixels step to max_iter (the counts are the same:
     /// for measuring the step rate on an interior view, where every pixel settles at once).
     pub settle: bool,
+    /// Mandelbrot views: the disc of pixel `c`s the BLA tables, settle tubes and series start
+    /// are made for, as a multiple (at least 1) of the one the view needs, so that pans and
+    /// zooms out within it can reuse the references ([`crate::Renderer::reach`]). Above 1 the
+    /// counts are the same, the jumps a little shorter.
+    pub disc_margin: f64,
 }
 
 impl Default for DeepOptions {
     fn default() -> Self {
         DeepOptions {
-            engine: Engine::Bla,
             precision: None,
             bla_epsilon: 2f64.powi(-40),
             glitch_tolerance: 1e-3,
             critical_references: true,
             series: true,
             settle: true,
+            disc_margin: 1.0,
         }
     }
 }
@@ -467,6 +470,8 @@ const QUIET_SEP_SQ: f64 = 1e-200;
 /// Everything computed once per deep render before the pixels.
 pub struct Prepared {
     spec: RenderSpec,
+    /// `Perturbation`, `Bla` or `Mpfr`.
+    engine: Engine,
     opts: DeepOptions,
     bits: u32,
     mandelbrot: bool,
@@ -494,6 +499,8 @@ pub struct Prepared {
     /// Where every pixel starts (BLA with the series on; iteration 0 otherwise).
     common: Option<CommonStart>,
     stats: DeepStats,
+    /// What the pixels did so far, over every call.
+    totals: Totals,
 }
 
 /// `|x|²` of a complex in `f64`.
@@ -503,9 +510,11 @@ fn norm(z: &Cx<f64>) -> f64 {
 
 impl Prepared {
     /// Validates the view (sides, memory, precision), finds the critical points and computes
-    /// the reference orbits and BLA tables. `cancel` interrupts the reference computation.
-    pub fn new(
+    /// the reference orbits and BLA tables of `engine` (`Perturbation`, `Bla` or `Mpfr`).
+    /// `cancel` interrupts the reference computation.
+    pub(crate) fn new(
         spec: &RenderSpec,
+        engine: Engine,
         opts: DeepOptions,
         memory_limit: u64,
         cancel: Option<&AtomicBool>,
@@ -542,7 +551,11 @@ impl Prepared {
         let main_f = main_start.to_f64();
         let (critical, main_is_critical) = critical_points(&spec.params, &c_dec, main_f);
         let main_f_cx = Cx::new(main_f.0, main_f.1);
-        let with_refs = opts.engine != Engine::Mpfr;
+        debug_assert!(matches!(
+            engine,
+            Engine::Perturbation | Engine::Bla | Engine::Mpfr
+        ));
+        let with_refs = engine != Engine::Mpfr;
         let n_refs = if !with_refs {
             0
         } else if opts.critical_references {
@@ -634,6 +647,9 @@ impl Prepared {
             let mut d = Fx::ZERO;
             shift.abs_into(&mut d);
             d.add_assign(&half_diag);
+            if opts.disc_margin > 1.0 {
+                d.mul_assign(&Fx::from(opts.disc_margin));
+            }
             d
         } else {
             Fx::ZERO
@@ -650,7 +666,7 @@ impl Prepared {
             max_iter: spec.max_iter,
             bailout: spec.bailout.clone(),
             bits,
-            table: (opts.engine == Engine::Bla).then_some(settings),
+            table: (engine == Engine::Bla).then_some(settings),
             c_f64: Cx::new(ref_c_f64.0, ref_c_f64.1),
             dc_max: dc_max.to_f64() * (1.0 + 1e-9),
             points: std::iter::once(main_f_cx)
@@ -677,7 +693,7 @@ impl Prepared {
         // Every pixel's common start (a series along the main orbit), computed while the
         // orbit's table is built.
         let common_of = |orbit: &ReferenceOrbit| {
-            if opts.engine != Engine::Bla || !opts.series {
+            if engine != Engine::Bla || !opts.series {
                 return None;
             }
             let start = orbit.f64[0].x;
@@ -729,6 +745,7 @@ impl Prepared {
         maker.budget.report(&mut stats);
         Ok(Prepared {
             spec: spec.clone(),
+            engine,
             opts,
             bits,
             mandelbrot,
@@ -745,6 +762,7 @@ impl Prepared {
             main_is_critical,
             common,
             stats,
+            totals: Totals::default(),
         })
     }
 
@@ -795,44 +813,77 @@ impl Prepared {
         Cx::new(re, im)
     }
 
-    /// Renders the rows of `partial` not done yet (see [`crate::render_into`]).
-    pub fn render_into(
-        &mut self,
+    /// Renders the rows of `partial` not done yet (see [`crate::Renderer::render_into`]).
+    pub(crate) fn render_into(
+        &self,
         partial: &mut Partial,
         ctl: &RenderControl,
     ) -> Result<bool, ViewError> {
-        let totals = Totals::default();
-        let this = &*self;
-        let rc = RowCtx::new(this, ctl.cancel);
-        let done = run_batches(&this.spec, partial, ctl, |rows| {
-            dispatch(
-                this.spec.params.kind,
-                Rows {
-                    p: this,
-                    rc: &rc,
-                    rows,
-                    totals: &totals,
-                },
-            )
-        })?;
-        let s = &mut self.stats;
-        s.perturbation_steps += totals.steps.load(Ordering::Relaxed);
-        s.bla_steps += totals.bla_steps.load(Ordering::Relaxed);
-        s.bla_jumps += totals.bla_jumps.load(Ordering::Relaxed);
-        s.corrected_pixels += totals.corrected.load(Ordering::Relaxed);
-        s.settled_pixels += totals.settled.load(Ordering::Relaxed);
-        self.maker.budget.report(s);
-        s.mpfr_pixels += totals.mpfr.load(Ordering::Relaxed);
+        let rc = RowCtx::new(self, ctl.cancel);
+        run_batches(&self.spec, partial, ctl, |spans| self.spans(&rc, spans))
+    }
+
+    /// Renders a rectangle of the view into the caller's buffers (see
+    /// [`crate::Renderer::render_rect`]): `None` when cancelled.
+    pub(crate) fn render_rect(
+        &self,
+        rect: &crate::Rect,
+        counts: &mut [u32],
+        smooth: &mut [f32],
+        ctl: &RenderControl,
+    ) -> Option<u64> {
+        let rc = RowCtx::new(self, ctl.cancel);
+        run_rect(rect, counts, smooth, ctl, |spans| self.spans(&rc, spans))
+    }
+
+    fn spans(&self, rc: &RowCtx, spans: Vec<Span>) -> u64 {
+        dispatch(
+            self.spec.params.kind,
+            Rows {
+                p: self,
+                rc,
+                spans,
+                totals: &self.totals,
+            },
+        )
+    }
+
+    /// What the render did so far: the preparation's figures and the pixels' tallies over
+    /// every call.
+    pub fn stats(&self) -> DeepStats {
+        let mut s = self.stats.clone();
+        let t = &self.totals;
+        let get = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        s.perturbation_steps = get(&t.steps);
+        s.bla_steps = get(&t.bla_steps);
+        s.bla_jumps = get(&t.bla_jumps);
+        s.corrected_pixels = get(&t.corrected);
+        s.settled_pixels = get(&t.settled);
+        s.mpfr_pixels = get(&t.mpfr);
+        self.maker.budget.report(&mut s);
         s.reference_steps = self
             .refs
             .iter()
             .filter_map(|r| r.get().map(|r| r.orbit.len()))
             .collect();
-        Ok(done)
+        s
     }
 
-    pub fn stats(&self) -> &DeepStats {
-        &self.stats
+    /// `c` of the references (the nucleus near the centre of a Mandelbrot view, the view's
+    /// `c` otherwise).
+    pub(crate) fn reference_c(&self) -> &Cx<Mpfr> {
+        &self.maker.c
+    }
+
+    /// The largest `|Δc|` of a pixel from [`Prepared::reference_c`] that the tables and
+    /// settle tubes hold for (0 for Julia views).
+    pub(crate) fn dc_max(&self) -> f64 {
+        self.maker.dc_max
+    }
+
+    /// The deep engine it runs: `Perturbation`, `Bla` or `Mpfr`.
+    pub fn engine(&self) -> Engine {
+        self.engine
     }
 
     /// The count of pixel `(row, col)` in direct MPFR (the `mpfr` engine's pixel).
@@ -846,18 +897,6 @@ impl Prepared {
         }
         dispatch(self.spec.params.kind, One(self, row, col))
     }
-}
-
-/// Renders `spec` with a deep engine (validated against `memory_limit` bytes first).
-pub fn render_deep(
-    spec: &RenderSpec,
-    opts: DeepOptions,
-    memory_limit: u64,
-) -> Result<(Counts, DeepStats), DeepError> {
-    let mut prep = Prepared::new(spec, opts, memory_limit, None)?;
-    let mut partial = Partial::new_unchecked(spec);
-    prep.render_into(&mut partial, &RenderControl::default())?;
-    Ok((partial.into_counts(), prep.stats.clone()))
 }
 
 /// The critical points of `F` at `c` (Aberth in `f64`; multiple roots converge slowly, so the
@@ -907,27 +946,27 @@ struct Totals {
     mpfr: AtomicU64,
 }
 
-struct Rows<'a, 'b> {
+struct Rows<'a, 'b, 'c> {
     p: &'a Prepared,
-    /// Built once per render (not per row): what every pixel reads.
-    rc: &'a RowCtx<'a>,
-    rows: Vec<Row<'b>>,
+    /// Built once per call (not per row): what every pixel reads.
+    rc: &'a RowCtx<'b>,
+    spans: Vec<Span<'c>>,
     totals: &'a Totals,
 }
 
-impl WithScheme for Rows<'_, '_> {
+impl WithScheme for Rows<'_, '_, '_> {
     type Output = u64;
     fn run<S: Scheme>(self) -> u64 {
         let (p, rc, totals) = (self.p, self.rc, self.totals);
         // The jump memos live as long as a rayon job (several rows of one thread): their
         // answers hold for every pixel, and a memo warm from the row before misses less.
-        self.rows
+        self.spans
             .into_par_iter()
-            .map_init(Memos::new, |memos, (row, counts, smooth)| {
-                if p.opts.engine == Engine::Mpfr {
-                    mpfr_row::<S>(p, row as u32, counts, smooth)
+            .map_init(Memos::new, |memos, sp| {
+                if p.engine == Engine::Mpfr {
+                    mpfr_row::<S>(p, sp)
                 } else {
-                    deep_row::<S>(rc, row as u32, counts, smooth, totals, memos)
+                    deep_row::<S>(rc, sp, totals, memos)
                 }
             })
             .sum()
@@ -1354,7 +1393,7 @@ fn run<'a, S: Scheme, R: Num>(
     let dm = &mut dm;
     let p = rc.p;
     let max_iter = p.spec.max_iter;
-    let use_bla = p.opts.engine == Engine::Bla;
+    let use_bla = p.engine == Engine::Bla;
     let bail = R::from_f64(bail_sq, &());
     let tau = R::from_f64(rc.tau_sq, &());
     let high = R::from_f64(F64_HIGH, &());
@@ -1660,9 +1699,7 @@ fn finish<S: Scheme>(
 
 fn deep_row<'a, S: Scheme>(
     rc: &RowCtx<'a>,
-    row: u32,
-    counts: &mut [u32],
-    smooth: &mut [f32],
+    sp: Span,
     totals: &Totals,
     memos: &mut Memos<'a>,
 ) -> u64 {
@@ -1670,22 +1707,14 @@ fn deep_row<'a, S: Scheme>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX-512F.
         crate::engine::KernelChoice::Avx512 => unsafe {
-            deep_row_avx512::<S>(rc, row, counts, smooth, totals, memos)
+            deep_row_avx512::<S>(rc, sp, totals, memos)
         },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX2.
-        crate::engine::KernelChoice::Avx2 => unsafe {
-            deep_row_avx2::<S>(rc, row, counts, smooth, totals, memos)
-        },
-        crate::engine::KernelChoice::Portable => deep_row_lanes::<S, crate::lanes::Lanes<4>>(
-            rc,
-            row,
-            counts,
-            smooth,
-            totals,
-            plain_steps::<S, _>,
-            memos,
-        ),
+        crate::engine::KernelChoice::Avx2 => unsafe { deep_row_avx2::<S>(rc, sp, totals, memos) },
+        crate::engine::KernelChoice::Portable => {
+            deep_row_lanes::<S, crate::lanes::Lanes<4>>(rc, sp, totals, plain_steps::<S, _>, memos)
+        }
     }
 }
 
@@ -1697,9 +1726,7 @@ macro_rules! lane_kernel {
         #[target_feature(enable = $feature)]
         fn $name<'a, S: Scheme>(
             rc: &RowCtx<'a>,
-            row: u32,
-            counts: &mut [u32],
-            smooth: &mut [f32],
+            sp: Span,
             totals: &Totals,
             memos: &mut Memos<'a>,
         ) -> u64 {
@@ -1717,7 +1744,7 @@ macro_rules! lane_kernel {
             // (The closure has this function's target features, so it may call `plain`.)
             let plain: PlainSteps<$lanes> =
                 |t, vm, st, done, tried| plain::<S>(t, vm, st, done, tried);
-            deep_row_lanes::<S, $lanes>(rc, row, counts, smooth, totals, plain, memos)
+            deep_row_lanes::<S, $lanes>(rc, sp, totals, plain, memos)
         }
     };
 }
@@ -2124,7 +2151,9 @@ fn plain_steps<S: Scheme, L: Simd>(
 /// A pixel in a vector lane.
 struct Slot {
     px: Pixel,
+    /// The pixel's view column, and its place in the span.
     col: u32,
+    at: u32,
 }
 
 /// A lane's scalar machines for its pixels' events. They stay in place for the whole row (a
@@ -2155,9 +2184,7 @@ fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 #[inline(always)]
 fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     rc: &RowCtx<'a>,
-    row: u32,
-    counts: &mut [u32],
-    smooth: &mut [f32],
+    sp: Span,
     totals: &Totals,
     plain: PlainSteps<L>,
     memos: &mut Memos<'a>,
@@ -2175,8 +2202,14 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let dmfx = DeltaMachine::<Fx>::new(&spec.params, &Cx::zero(&()), &());
     let mut t = Tally::default();
     let mut steps = 0u64;
+    let Span {
+        row,
+        cols,
+        counts,
+        smooth,
+    } = sp;
     let width = counts.len() as u32;
-    let vector = p.opts.engine != Engine::Mpfr;
+    let vector = p.engine != Engine::Mpfr;
     let max_iter = spec.max_iter;
     let lanes = L::LANES;
     let splat = |v: f64| L::from_f64(v, &());
@@ -2195,9 +2228,9 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     // (and read what an active lane reads).
     let main_orbit: &[RefStep<f64>] = &p.reference(0).orbit.f64;
     let main_keys: &[LaneKey] = &p.reference(0).lane_keys;
-    let mut write = |col: u32, r: (u32, f32, u64)| {
-        counts[col as usize] = r.0;
-        smooth[col as usize] = r.1;
+    let mut write = |at: u32, r: (u32, f32, u64)| {
+        counts[at as usize] = r.0;
+        smooth[at as usize] = r.1;
         steps += r.2;
     };
 
@@ -2214,7 +2247,7 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let mut active = 0u64;
     // Per lane: index, and its pixel's guard against jumps over an escape.
     let mut ms = [0usize; 8];
-    let use_bla = p.opts.engine == Engine::Bla;
+    let use_bla = p.engine == Engine::Bla;
     let table_of = |j: usize| p.reference(j).table.as_ref().filter(|_| use_bla);
     let mut guards = [0.0f64; 8];
     let mut orbits: [&[RefStep<f64>]; 8] = [main_orbit; 8];
@@ -2260,12 +2293,12 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                         (s, true)
                     }
                     None if next < width => {
-                        let col = next;
+                        let (at, col) = (next, cols.at(next as usize));
                         next += 1;
                         let px = start_pixel(p, &mut m64, row, col);
                         lm.d64.set_dc(&px.dc_f64);
                         lm.dfx.set_dc(&px.dc);
-                        (slots[i].insert(Slot { px, col }), false)
+                        (slots[i].insert(Slot { px, col, at }), false)
                     }
                     None => break,
                 };
@@ -2307,8 +2340,8 @@ fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     placed = true;
                     break;
                 }
-                let col = slot.col;
-                write(col, finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t));
+                let (at, col) = (slot.at, slot.col);
+                write(at, finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t));
                 slots[i] = None;
             }
             if placed {
@@ -2557,15 +2590,16 @@ fn mpfr_pixel<S: Scheme>(p: &Prepared, row: u32, col: u32) -> (u32, Option<(f64,
     (p.spec.max_iter, None, u64::from(p.spec.max_iter))
 }
 
-fn mpfr_row<S: Scheme>(p: &Prepared, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
+fn mpfr_row<S: Scheme>(p: &Prepared, sp: Span) -> u64 {
     let spec = &p.spec;
     let mut m64 = f64_machine(spec, p.c_f64);
     let ln_d = (step_degree(&spec.params) as f64).ln();
     let mut steps = 0;
-    for (col, (count, sm)) in counts.iter_mut().zip(smooth.iter_mut()).enumerate() {
-        let (k, x, s) = mpfr_pixel::<S>(p, row, col as u32);
+    for (j, (count, sm)) in sp.counts.iter_mut().zip(sp.smooth.iter_mut()).enumerate() {
+        let (row, col) = (sp.row, sp.cols.at(j));
+        let (k, x, s) = mpfr_pixel::<S>(p, row, col);
         steps += s;
-        m64.set_c(&pixel_c(p, &p.offset(row, col as u32)));
+        m64.set_c(&pixel_c(p, &p.offset(row, col)));
         *count = k;
         *sm = x.map_or(f32::NAN, |x| smooth_value::<S>(&mut m64, k, x, ln_d));
     }
@@ -2586,7 +2620,14 @@ mod tests {
 
     #[test]
     fn a_cancelled_critical_reference_is_not_kept_and_builds_later() {
-        let p = Prepared::new(&mann_view(), DeepOptions::default(), 1 << 30, None).unwrap();
+        let p = Prepared::new(
+            &mann_view(),
+            Engine::Bla,
+            DeepOptions::default(),
+            1 << 30,
+            None,
+        )
+        .unwrap();
         assert_eq!(p.critical.len(), 1, "{:?}", p.critical);
         assert!(p.refs[1].get().is_none(), "lazy");
         let raised = AtomicBool::new(true);
@@ -2615,7 +2656,7 @@ mod tests {
         o: DeepOptions,
     ) -> (Prepared, u64, u64) {
         use crate::lanes::Lanes;
-        let p = Prepared::new(spec, o, 1 << 30, None).unwrap();
+        let p = Prepared::new(spec, Engine::Bla, o, 1 << 30, None).unwrap();
         let rc = RowCtx::new(&p, None);
         let (w, h) = (spec.view.width as usize, spec.view.height);
         // Counts, smooth-value bits, plain steps, jumps, pixels settled early.
@@ -2625,15 +2666,14 @@ mod tests {
             let (mut counts, mut smooth) = (vec![0u32; w], vec![0f32; w]);
             let (mut all, mut bits, mut steps) = (Vec::new(), Vec::new(), 0);
             for row in 0..h {
-                steps += deep_row_lanes::<S, L>(
-                    rc,
+                let sp = Span {
                     row,
-                    &mut counts,
-                    &mut smooth,
-                    &totals,
-                    plain_steps::<S, L>,
-                    &mut Memos::new(),
-                );
+                    cols: crate::engine::Cols::ALL,
+                    counts: &mut counts,
+                    smooth: &mut smooth,
+                };
+                steps +=
+                    deep_row_lanes::<S, L>(rc, sp, &totals, plain_steps::<S, L>, &mut Memos::new());
                 all.extend_from_slice(&counts);
                 bits.extend(smooth.iter().map(|v| v.to_bits()));
             }
@@ -2685,7 +2725,7 @@ mod tests {
             (24, 14),
             4036,
         );
-        let p = Prepared::new(&spec, DeepOptions::default(), 1 << 30, None).unwrap();
+        let p = Prepared::new(&spec, Engine::Bla, DeepOptions::default(), 1 << 30, None).unwrap();
         let rc = RowCtx::new(&p, None);
         let mut m64 = f64_machine(&p.spec, p.c_f64);
         let mut memo = JumpMemo::new();
@@ -2842,16 +2882,22 @@ mod tests {
         let spec = test_spec(SchemeKind::Picard, "1", "-0.1+0.75i", "1e-20", (8, 6), 500);
         let pixels = 8 * 6;
         for engine in [Engine::Perturbation, Engine::Bla] {
-            let on = DeepOptions {
-                engine,
-                ..DeepOptions::default()
-            };
+            let on = DeepOptions::default();
             let off = DeepOptions {
                 settle: false,
                 ..on
             };
-            let (a, sa) = render_deep(&spec, on, 1 << 30).unwrap();
-            let (b, sb) = render_deep(&spec, off, 1 << 30).unwrap();
+            let run = |o| {
+                let p = Prepared::new(&spec, engine, o, 1 << 30, None).unwrap();
+                let mut partial = Partial::new_unchecked(&spec);
+                assert!(
+                    p.render_into(&mut partial, &RenderControl::default())
+                        .unwrap()
+                );
+                (partial.into_counts(), p.stats())
+            };
+            let (a, sa) = run(on);
+            let (b, sb) = run(off);
             assert_eq!(a.counts, vec![500; pixels], "{engine:?}: all interior");
             assert_eq!(b.counts, a.counts, "{engine:?}");
             assert_eq!(
@@ -2879,11 +2925,8 @@ mod tests {
             (8, 8),
             4036,
         );
-        let opts = DeepOptions {
-            engine: Engine::Bla,
-            ..DeepOptions::default()
-        };
-        let p = Prepared::new(&spec, opts, 1 << 30, None).unwrap();
+        let opts = DeepOptions::default();
+        let p = Prepared::new(&spec, Engine::Bla, opts, 1 << 30, None).unwrap();
         let tab = p.reference(0).table.as_ref().expect("BLA table");
         let len = p.reference(0).orbit.f64.len();
         let guard = BlaTable::jump_guard(4.0, opts.bla_epsilon);

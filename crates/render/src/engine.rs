@@ -61,7 +61,7 @@ impl Counts {
 }
 
 /// Everything the kernel needs, in `f64`.
-struct Kernel<'a> {
+pub(crate) struct Kernel<'a> {
     spec: &'a RenderSpec,
     mandelbrot: bool,
     c: (f64, f64),
@@ -72,6 +72,55 @@ struct Kernel<'a> {
     bailout: Option<f64>,
     ln_degree: f64,
     detect_cycles: bool,
+}
+
+impl<'a> Kernel<'a> {
+    pub(crate) fn new(spec: &'a RenderSpec, opts: &EngineOptions) -> Kernel<'a> {
+        let f = |d| f64::from_decimal(d, &());
+        let (c, z0, mandelbrot) = match &spec.plane {
+            Plane::Julia { c } => ((f(&c.re), f(&c.im)), (0.0, 0.0), false),
+            Plane::Mandelbrot { z0 } => ((0.0, 0.0), (f(&z0.re), f(&z0.im)), true),
+        };
+        Kernel {
+            spec,
+            mandelbrot,
+            c,
+            z0,
+            center: spec.view.center_f64(),
+            step: spec.view.step(),
+            transform: opts.transform,
+            bailout: spec.bailout.as_ref().map(f),
+            ln_degree: (step_degree(&spec.params) as f64).ln(),
+            detect_cycles: opts.detect_cycles,
+        }
+    }
+
+    /// Computes `spans` over the cores with the kernel `isa` selects; the scheme steps.
+    pub(crate) fn spans(&self, spans: Vec<Span<'_>>, isa: Isa) -> u64 {
+        struct Spans<'a, 'b, 'c> {
+            k: &'a Kernel<'b>,
+            spans: Vec<Span<'c>>,
+            isa: Isa,
+        }
+        impl WithScheme for Spans<'_, '_, '_> {
+            type Output = u64;
+            fn run<S: Scheme>(self) -> u64 {
+                let (k, isa) = (self.k, self.isa);
+                self.spans
+                    .into_par_iter()
+                    .map(|sp| row_dispatch::<S>(k, sp, isa))
+                    .sum()
+            }
+        }
+        dispatch(
+            self.spec.params.kind,
+            Spans {
+                k: self,
+                spans,
+                isa,
+            },
+        )
+    }
 }
 
 /// Instruction-set choice of the engine.
@@ -103,17 +152,6 @@ impl Default for EngineOptions {
             isa: Isa::Auto,
         }
     }
-}
-
-/// Renders the counts of `spec` (validated against `memory_limit` bytes first).
-pub fn render(
-    spec: &RenderSpec,
-    opts: EngineOptions,
-    memory_limit: u64,
-) -> Result<Counts, ViewError> {
-    let mut partial = Partial::new(spec, memory_limit)?;
-    render_into(spec, opts, &mut partial, &RenderControl::default())?;
-    Ok(partial.into_counts())
 }
 
 /// A render in progress: the rows done so far. Rows are independent, so a render interrupted
@@ -175,69 +213,65 @@ pub(crate) fn check_max_iter(max_iter: u32) -> Result<(), ViewError> {
     Ok(())
 }
 
-/// How a caller steers a long render: a flag to stop at the next batch of rows, and a callback
-/// after every batch (progress bars, checkpoints).
+/// How a caller steers a long render: a flag to stop at the next batch of rows, a progress
+/// callback (rows done, rows in all) after every batch, and for resumable renders into a
+/// [`Partial`] a callback with its state after every batch (checkpoints).
 #[derive(Default)]
 pub struct RenderControl<'a> {
     pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
     pub after_batch: Option<&'a (dyn Fn(&Partial) + Sync)>,
 }
 
 /// Renders the rows of `partial` that are not done yet, in batches of rows spread over the
 /// cores; stops early (returning `Ok(false)`) when the cancel flag is raised, without the
 /// batch in progress.
-pub fn render_into(
-    spec: &RenderSpec,
-    opts: EngineOptions,
+pub(crate) fn render_into(
+    k: &Kernel,
+    isa: Isa,
     partial: &mut Partial,
     ctl: &RenderControl,
 ) -> Result<bool, ViewError> {
-    let f = |d| f64::from_decimal(d, &());
-    let (c, z0, mandelbrot) = match &spec.plane {
-        Plane::Julia { c } => ((f(&c.re), f(&c.im)), (0.0, 0.0), false),
-        Plane::Mandelbrot { z0 } => ((0.0, 0.0), (f(&z0.re), f(&z0.im)), true),
-    };
-    let k = Kernel {
-        spec,
-        mandelbrot,
-        c,
-        z0,
-        center: spec.view.center_f64(),
-        step: spec.view.step(),
-        transform: opts.transform,
-        bailout: spec.bailout.as_ref().map(f),
-        ln_degree: (step_degree(&spec.params) as f64).ln(),
-        detect_cycles: opts.detect_cycles,
-    };
-    struct Rows<'a, 'b> {
-        k: &'a Kernel<'b>,
-        rows: Vec<Row<'a>>,
-        isa: Isa,
-    }
-    impl WithScheme for Rows<'_, '_> {
-        type Output = u64;
-        fn run<S: Scheme>(self) -> u64 {
-            let (k, isa) = (self.k, self.isa);
-            self.rows
-                .into_par_iter()
-                .map(|(row, c, s)| row_dispatch::<S>(k, row as u32, c, s, isa))
-                .sum()
-        }
-    }
-    run_batches(spec, partial, ctl, |rows| {
-        dispatch(
-            spec.params.kind,
-            Rows {
-                k: &k,
-                rows,
-                isa: opts.isa,
-            },
-        )
-    })
+    run_batches(k.spec, partial, ctl, |spans| k.spans(spans, isa))
 }
 
-/// A row handed to an engine: its index and its counts and smooth values to fill.
-pub(crate) type Row<'a> = (usize, &'a mut [u32], &'a mut [f32]);
+/// Which columns of the view a span of a row holds: its `j`-th pixel is column
+/// `first + j·step`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Cols {
+    pub first: u32,
+    pub step: u32,
+}
+
+impl Cols {
+    /// Every column from 0 on.
+    pub const ALL: Cols = Cols { first: 0, step: 1 };
+
+    /// The view column of the span's `j`-th pixel.
+    #[inline]
+    pub fn at(self, j: usize) -> u32 {
+        self.first + j as u32 * self.step
+    }
+}
+
+/// Pixels of one row handed to an engine: the row, which of its columns, and their counts and
+/// smooth values to fill (one per column).
+pub(crate) struct Span<'a> {
+    pub row: u32,
+    pub cols: Cols,
+    pub counts: &'a mut [u32],
+    pub smooth: &'a mut [f32],
+}
+
+/// Batches of a few rows per core keep cancellation and checkpoints prompt.
+fn batch_rows() -> usize {
+    (rayon::current_num_threads() * 4).max(1)
+}
+
+fn cancelled(ctl: &RenderControl) -> bool {
+    ctl.cancel
+        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+}
 
 /// The batch loop every engine shares: the rows of `partial` not done yet, a few per core at a
 /// time, given to `work` (which returns the scheme steps it computed); stops early
@@ -246,7 +280,7 @@ pub(crate) fn run_batches(
     spec: &RenderSpec,
     partial: &mut Partial,
     ctl: &RenderControl,
-    mut work: impl FnMut(Vec<Row<'_>>) -> u64,
+    mut work: impl FnMut(Vec<Span<'_>>) -> u64,
 ) -> Result<bool, ViewError> {
     let (w, h) = (spec.view.width as usize, spec.view.height as usize);
     if partial.counts.counts.len() != w * h || partial.done.len() != h {
@@ -256,15 +290,10 @@ pub(crate) fn run_batches(
             allowed: format!("must match the view, {w}x{h}"),
         });
     }
-    // Batches of a few rows per core keep cancellation and checkpoints prompt.
-    let batch = (rayon::current_num_threads() * 4).max(1);
     let todo: Vec<usize> = (0..h).filter(|&r| !partial.done[r]).collect();
-    let cancelled = || {
-        ctl.cancel
-            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
-    };
-    for chunk in todo.chunks(batch) {
-        if cancelled() {
+    let total = todo.len();
+    for (b, chunk) in todo.chunks(batch_rows()).enumerate() {
+        if cancelled(ctl) {
             return Ok(false);
         }
         let Partial { counts, done } = partial;
@@ -279,17 +308,25 @@ pub(crate) fn run_batches(
                 .zip(counts.smooth[span].chunks_mut(w)),
         ) {
             if wanted.next_if_eq(&row).is_some() {
-                rows.push((row, c, s));
+                rows.push(Span {
+                    row: row as u32,
+                    cols: Cols::ALL,
+                    counts: c,
+                    smooth: s,
+                });
             }
         }
         counts.iterations += work(rows);
         // Cancelled while the batch ran: its rows may be incomplete (a deep pixel gives up
         // when the reference it needs stops computing), so none of them counts as done.
-        if cancelled() {
+        if cancelled(ctl) {
             return Ok(false);
         }
         for &r in chunk {
             done[r] = true;
+        }
+        if let Some(cb) = ctl.progress {
+            cb((b * batch_rows() + chunk.len()).min(total), total);
         }
         if let Some(cb) = ctl.after_batch {
             cb(partial);
@@ -298,25 +335,65 @@ pub(crate) fn run_batches(
     Ok(true)
 }
 
+/// The batch loop of a rectangle (see [`crate::Rect`]): its rows in batches, into the
+/// caller's buffers (`rect.cols` values per row). `None` when the cancel flag stopped it
+/// (the buffers then hold finished and unfinished rows alike); else the scheme steps.
+pub(crate) fn run_rect(
+    rect: &crate::renderer::Rect,
+    counts: &mut [u32],
+    smooth: &mut [f32],
+    ctl: &RenderControl,
+    mut work: impl FnMut(Vec<Span<'_>>) -> u64,
+) -> Option<u64> {
+    let w = rect.cols as usize;
+    let total = rect.rows as usize;
+    let batch = batch_rows();
+    let mut iterations = 0;
+    let rows = counts.chunks_mut(w).zip(smooth.chunks_mut(w)).enumerate();
+    let mut rows = rows.peekable();
+    let mut done = 0;
+    while rows.peek().is_some() {
+        if cancelled(ctl) {
+            return None;
+        }
+        let spans: Vec<Span> = rows
+            .by_ref()
+            .take(batch)
+            .map(|(i, (c, s))| Span {
+                row: rect.row + i as u32 * rect.step,
+                cols: Cols {
+                    first: rect.col,
+                    step: rect.step,
+                },
+                counts: c,
+                smooth: s,
+            })
+            .collect();
+        done += spans.len();
+        iterations += work(spans);
+        if cancelled(ctl) {
+            return None;
+        }
+        if let Some(cb) = ctl.progress {
+            cb(done, total);
+        }
+    }
+    Some(iterations)
+}
+
 /// The widest kernel this CPU runs. `K` independent machines of one SIMD register each are
 /// stepped in lockstep: one step is a chain of about ten dependent operations, so a single
 /// vector would wait on latency most of the time; `K` was chosen by measurement
 /// (`docs/benchmarks.md`).
-fn row_dispatch<S: Scheme>(
-    k: &Kernel,
-    row: u32,
-    counts: &mut [u32],
-    smooth: &mut [f32],
-    isa: Isa,
-) -> u64 {
+fn row_dispatch<S: Scheme>(k: &Kernel, sp: Span, isa: Isa) -> u64 {
     match KernelChoice::select(isa) {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX-512F.
-        KernelChoice::Avx512 => unsafe { row_avx512::<S>(k, row, counts, smooth) },
+        KernelChoice::Avx512 => unsafe { row_avx512::<S>(k, sp) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX2.
-        KernelChoice::Avx2 => unsafe { row_avx2::<S>(k, row, counts, smooth) },
-        KernelChoice::Portable => row_kernel::<S, Lanes<4>, 2>(k, row, counts, smooth),
+        KernelChoice::Avx2 => unsafe { row_avx2::<S>(k, sp) },
+        KernelChoice::Portable => row_kernel::<S, Lanes<4>, 2>(k, sp),
     }
 }
 
@@ -358,24 +435,25 @@ impl KernelChoice {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn row_avx512<S: Scheme>(k: &Kernel, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
-    row_kernel::<S, crate::lanes::x86::F64x8, 4>(k, row, counts, smooth)
+fn row_avx512<S: Scheme>(k: &Kernel, sp: Span) -> u64 {
+    row_kernel::<S, crate::lanes::x86::F64x8, 4>(k, sp)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn row_avx2<S: Scheme>(k: &Kernel, row: u32, counts: &mut [u32], smooth: &mut [f32]) -> u64 {
-    row_kernel::<S, crate::lanes::x86::F64x4, 4>(k, row, counts, smooth)
+fn row_avx2<S: Scheme>(k: &Kernel, sp: Span) -> u64 {
+    row_kernel::<S, crate::lanes::x86::F64x4, 4>(k, sp)
 }
 
-/// One row, `K·L::LANES` pixels at a time.
+/// One span of a row, `K·L::LANES` pixels at a time.
 #[inline(always)]
-fn row_kernel<S: Scheme, L: Simd, const K: usize>(
-    k: &Kernel,
-    row: u32,
-    counts: &mut [u32],
-    smooth: &mut [f32],
-) -> u64 {
+fn row_kernel<S: Scheme, L: Simd, const K: usize>(k: &Kernel, sp: Span) -> u64 {
+    let Span {
+        row,
+        cols,
+        counts,
+        smooth,
+    } = sp;
     const { assert!(K <= 8, "at most 8 interleaved machines") };
     let n = L::LANES;
     let view = &k.spec.view;
@@ -386,13 +464,13 @@ fn row_kernel<S: Scheme, L: Simd, const K: usize>(
     let mut scalar = Machine::<f64>::new(&k.spec.params, &Cx::new(k.c.0, k.c.1), &());
     scalar.set_user_bailout(k.bailout.as_ref());
     let z0 = splat(k.z0);
-    let w = view.width as usize;
+    let w = counts.len();
     let mut total = 0u64;
     let mut col0 = 0usize;
     while col0 < w {
-        // Lanes past the row's end repeat its last pixel; their results are dropped.
+        // Lanes past the span's end repeat its last pixel; their results are dropped.
         let point = |g: usize, i: usize| {
-            let col = (col0 + g * n + i).min(w - 1) as f64;
+            let col = f64::from(cols.at((col0 + g * n + i).min(w - 1)));
             let p = pixel_point(
                 k.center.0,
                 k.center.1,
@@ -711,7 +789,7 @@ mod tests {
         let flag = AtomicBool::new(false);
         let ctl = RenderControl {
             cancel: Some(&flag),
-            after_batch: None,
+            ..RenderControl::default()
         };
         let mut partial = Partial::new_unchecked(&s);
         let mut batches = 0;

@@ -1,8 +1,9 @@
 //! Automatic framing: where is the set? A coarse pre-pass finds it, because its extent depends
 //! strongly on the parameters (for n = 2, α = β = ½ the Mandelbrot set reaches c ≈ −7).
 
-use crate::engine::{EngineOptions, render};
-use crate::view::{Plane, RenderSpec, View, ViewError};
+use crate::renderer::{RenderError, RenderOptions, Renderer};
+use crate::view::{Plane, RenderSpec, View};
+use crate::{Counts, Engine};
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::escape::{escape_radius, escape_radius_without_c};
 use jungck_core::real::Real;
@@ -19,8 +20,15 @@ pub fn auto_frame(
     width: u32,
     height: u32,
     limit: u64,
-) -> Result<View, ViewError> {
+) -> Result<View, RenderError> {
     let f = |d| f64::from_decimal(d, &());
+    let render = |spec: &RenderSpec| -> Result<Counts, RenderError> {
+        let opts = RenderOptions {
+            memory_limit: limit,
+            ..RenderOptions::engine(Engine::F64)
+        };
+        Renderer::new(spec, &opts, None)?.render()
+    };
     let (mut half, symmetric_im, symmetric_re) = match &spec.plane {
         // Every point beyond the escape radius escapes: the filled Julia set is inside it.
         Plane::Julia { c } => (
@@ -44,7 +52,7 @@ pub fn auto_frame(
             width: PRE,
             height: PRE,
         };
-        let counts = render(&pre, EngineOptions::default(), limit)?;
+        let counts = render(&pre)?;
         let top = pre.max_iter;
         let most = counts.counts.iter().copied().max().unwrap_or(0);
         // The set: pixels that did not escape; for dust-like sets, the slowest quarter.
@@ -86,7 +94,7 @@ pub fn auto_frame(
                 },
                 ..pre.clone()
             };
-            let counts = render(&line, EngineOptions::default(), limit)?;
+            let counts = render(&line)?;
             for (i, &k) in counts.counts.iter().enumerate() {
                 if k == top {
                     let re = line.view.point(0, i as u32).0;

@@ -16,11 +16,13 @@ pub mod npy;
 pub mod output;
 pub mod plot;
 pub mod pngmeta;
+pub mod renderer;
 pub mod start;
 pub mod symmetry;
 pub mod view;
 
 pub use deep::{DeepError, DeepOptions, DeepStats, Engine};
-pub use engine::{Counts, EngineOptions, Isa, Partial, RenderControl, render, render_into};
+pub use engine::{Counts, EngineOptions, Isa, Partial, RenderControl};
 pub use output::{OutputError, check_writable, write_atomic, write_bytes_atomic};
+pub use renderer::{Outcome, Reach, Rect, RenderError, RenderOptions, RenderStats, Renderer};
 pub use view::{Plane, RenderSpec, Transform, View, ViewError};

@@ -1,8 +1,9 @@
 //! The paper's symmetry claims, measured: render the view and its image under a symmetry `σ`
 //! (each pixel's point mapped by `σ` before iterating) and count the pixels whose counts agree.
 
-use crate::engine::{Counts, EngineOptions, render};
-use crate::view::{RenderSpec, Transform, ViewError};
+use crate::engine::{Counts, EngineOptions};
+use crate::renderer::{RenderError, RenderOptions, Renderer};
+use crate::view::{RenderSpec, Transform};
 
 /// Fraction of pixels with equal counts in two renders of the same size.
 pub fn agreement(a: &Counts, b: &Counts) -> f64 {
@@ -21,15 +22,16 @@ pub fn measure(
     base: &Counts,
     sigma: Transform,
     limit: u64,
-) -> Result<f64, ViewError> {
-    let image = render(
-        spec,
-        EngineOptions {
+) -> Result<f64, RenderError> {
+    let opts = RenderOptions {
+        f64: EngineOptions {
             transform: sigma,
             ..EngineOptions::default()
         },
-        limit,
-    )?;
+        memory_limit: limit,
+        ..RenderOptions::engine(crate::Engine::F64)
+    };
+    let image = Renderer::new(spec, &opts, None)?.render()?;
     Ok(agreement(base, &image))
 }
 

@@ -6,10 +6,7 @@ use anyhow::{Context, Result};
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::{SchemeKind, SchemeParams};
 use jungck_mpfr::points::{Class, fixed_points};
-use jungck_render::view::default_memory_limit;
-use jungck_render::{
-    Counts, DeepOptions, Engine, EngineOptions, Partial, Plane, RenderControl, RenderSpec, View,
-};
+use jungck_render::{Counts, Engine, Plane, RenderOptions, RenderSpec, Renderer, View};
 
 /// A view centred where the fractal has structure at every scale, so that its counts vary
 /// across the image at any radius.
@@ -95,27 +92,11 @@ pub fn julia_view(digits: usize) -> Result<StudyView> {
 /// resolve the pixels (that failure is what the study measures); the others run as
 /// `jungck mandelbrot --engine E` would.
 pub fn render_with(spec: &RenderSpec, engine: Engine) -> Result<Counts> {
-    let limit = default_memory_limit();
-    match engine {
-        Engine::F64 | Engine::Auto => {
-            spec.view.validate_common(limit)?;
-            let mut partial = Partial::new_unchecked(spec);
-            jungck_render::render_into(
-                spec,
-                EngineOptions::default(),
-                &mut partial,
-                &RenderControl::default(),
-            )?;
-            Ok(partial.into_counts())
-        }
-        e => {
-            let opts = DeepOptions {
-                engine: e,
-                ..DeepOptions::default()
-            };
-            Ok(jungck_render::deep::render_deep(spec, opts, limit)?.0)
-        }
-    }
+    let opts = RenderOptions {
+        unresolved_f64: true,
+        ..RenderOptions::engine(engine)
+    };
+    Ok(Renderer::new(spec, &opts, None)?.render()?)
 }
 
 /// The four engines, in the order reported.

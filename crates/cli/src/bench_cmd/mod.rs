@@ -31,11 +31,12 @@ pub struct BenchArgs {
     /// missing; files are replaced atomically).
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// Width of the engine and depth-study images (default 24 with --quick, 64 without).
-    #[arg(long, value_parser = parse_side)]
+    /// Width of the engine and depth-study images (default 24 with --quick, 64 without;
+    /// direct MPFR renders every pixel of the depth study, so large sides take long).
+    #[arg(long, value_parser = crate::args::parse_side)]
     pub width: Option<u32>,
     /// Height of those images (default three quarters of the width).
-    #[arg(long, value_parser = parse_side)]
+    #[arg(long, value_parser = crate::args::parse_side)]
     pub height: Option<u32>,
     /// Threads of the "all threads" measurements (default: every core).
     #[arg(long, value_parser = parse_threads)]
@@ -43,13 +44,6 @@ pub struct BenchArgs {
     /// No progress lines on standard error.
     #[arg(long, short)]
     pub quiet: bool,
-}
-
-/// Image sides: direct MPFR renders every pixel of the depth study, so keep them small.
-pub const MAX_SIDE: u64 = 1024;
-
-fn parse_side(s: &str) -> Result<u32, String> {
-    parse_whole(s, 2, MAX_SIDE, " of pixels").map(|v| v as u32)
 }
 
 fn parse_threads(s: &str) -> Result<usize, String> {
