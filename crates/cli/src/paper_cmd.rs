@@ -95,7 +95,7 @@ fn figures(args: &PaperArgs) -> Result<Vec<FigureResult>> {
         }
         out.push(FigureResult {
             fig,
-            view: format!("center {} radius {}", spec.view.center, spec.view.radius),
+            view: spec.view.caption(),
             symmetries,
         });
     }

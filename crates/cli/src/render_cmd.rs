@@ -819,10 +819,7 @@ pub fn julia(a: &JuliaArgs, given: &[&str]) -> Result<()> {
 }
 
 fn describe(job: &Job) -> String {
-    format!(
-        "center {} radius {}",
-        job.spec.view.center, job.spec.view.radius
-    )
+    job.spec.view.caption()
 }
 
 pub fn rerender(a: &RerenderArgs) -> Result<()> {

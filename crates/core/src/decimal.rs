@@ -95,6 +95,49 @@ impl Decimal {
         )
     }
 
+    /// The value rounded half away from zero to a multiple of `10^power` (for display: the
+    /// digits a person would write, e.g. a view's centre to its pixel size).
+    pub fn rounded_to(&self, power: i64) -> Decimal {
+        let drop = power.saturating_sub(self.exp);
+        if self.is_zero() || drop <= 0 {
+            return self.clone();
+        }
+        let len = self.digits.len() as i64;
+        if drop > len {
+            return Decimal::zero();
+        }
+        let keep = (len - drop) as usize;
+        let mut kept: Vec<u8> = self.digits.as_bytes()[..keep].to_vec();
+        if self.digits.as_bytes()[keep] >= b'5' {
+            let mut i = kept.len();
+            loop {
+                if i == 0 {
+                    kept.insert(0, b'1');
+                    break;
+                }
+                i -= 1;
+                if kept[i] == b'9' {
+                    kept[i] = b'0';
+                } else {
+                    kept[i] += 1;
+                    break;
+                }
+            }
+        }
+        let text = String::from_utf8(kept).expect("ASCII digits");
+        format!("{}{text}e{power}", if self.negative { "-" } else { "" })
+            .parse()
+            .unwrap_or_else(|_| Decimal::zero())
+    }
+
+    /// The value rounded to `digits` significant digits (see [`Decimal::rounded_to`]).
+    pub fn rounded_significant(&self, digits: usize) -> Decimal {
+        match self.order() {
+            Some(o) => self.rounded_to(o.saturating_sub(digits.max(1) as i64 - 1)),
+            None => Decimal::zero(),
+        }
+    }
+
     pub fn neg(&self) -> Self {
         let mut d = self.clone();
         d.negative = !d.negative && !d.is_zero();
@@ -271,6 +314,11 @@ impl ComplexDecimal {
 
     pub fn is_zero(&self) -> bool {
         self.re.is_zero() && self.im.is_zero()
+    }
+
+    /// Both parts rounded to a multiple of `10^power` ([`Decimal::rounded_to`]).
+    pub fn rounded_to(&self, power: i64) -> Self {
+        Self::new(self.re.rounded_to(power), self.im.rounded_to(power))
     }
 
     /// Magnitude estimate in `f64` (exact enough for choosing radii and precisions).
@@ -451,6 +499,23 @@ pub fn round_abs_fixed(sci: &str, decimals: usize) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn rounding_for_display_keeps_the_digits_a_person_writes() {
+        let d = |s: &str| s.parse::<super::Decimal>().unwrap();
+        let r = |s: &str, p: i64| d(s).rounded_to(p).to_string();
+        assert_eq!(r("-0.8290000000000001", -3), "-0.829");
+        assert_eq!(r("1.9260000000000002", -3), "1.926");
+        assert_eq!(r("0.9996", -3), "1");
+        assert_eq!(r("-0.9996", -3), "-1");
+        assert_eq!(r("0.0004", -3), "0");
+        assert_eq!(r("0.0005", -3), "0.001");
+        assert_eq!(r("123.45", 1), "120");
+        assert_eq!(r("2e-14", -17), "2e-14");
+        assert_eq!(r("0", -3), "0");
+        assert_eq!(d("1.92549").rounded_significant(4).to_string(), "1.925");
+        assert_eq!(d("9.9999e-30").rounded_significant(3).to_string(), "1e-29");
+    }
+
     use super::*;
 
     fn d(s: &str) -> Decimal {

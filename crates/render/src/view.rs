@@ -157,6 +157,20 @@ impl View {
         Ok(())
     }
 
+    /// `center … radius …` as a person writes them, for captions and messages: the centre to
+    /// the pixel size (the decimal order of `2r/H`), the radius to 4 significant digits. The
+    /// view itself keeps every digit (parameter files and PNGs store the exact values).
+    pub fn caption(&self) -> String {
+        let order = self.radius.order().unwrap_or(0);
+        let half = (f64::from(self.height) / 2.0).max(1.0);
+        let power = order - half.log10().ceil() as i64;
+        format!(
+            "center {} radius {}",
+            self.center.rounded_to(power),
+            self.radius.rounded_significant(4)
+        )
+    }
+
     pub fn center_f64(&self) -> (f64, f64) {
         (
             f64::from_decimal(&self.center.re, &()),
