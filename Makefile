@@ -5,7 +5,8 @@ CARGO ?= cargo
 
 .PHONY: paper test bench deps
 
-# The main job: regenerate the seed paper's tables, figures and index.html into paper/.
+# The main job: regenerate the paper's tables, figures and index.html into paper/ ("New Julia
+# and Mandelbrot Sets for Jungck Ishikawa Iterates", Joshi, Chauhan and Negi).
 paper: deps
 	$(CARGO) run --release -p jungck-cli -- paper --out paper
 

@@ -1,21 +1,24 @@
 #!/usr/bin/env bash
-# Renders the standard deep-zoom benchmark views of ../shared/bench-locations (the classical
+# Renders the standard deep-zoom benchmark views of benches/locations (the classical
 # Mandelbrot set: --scheme picard) at 1280x720 with their max_iter, prints the wall time of the
 # whole process, then renders each view again with --check-mpfr: CHECK (default 100) pixels
 # sampled from the 1280x720 image, recomputed in direct per-pixel MPFR. The check costs what
 # MPFR costs: about 0.06 s per pixel and core at 1e50, 0.9 s at 5e227, 3.2 s at 1e1086.
 #
-#   [CHECK=N] scripts/bench-locations.sh [DIR] [--no-check]
+#   [CHECK=N] [JUNGCK=BINARY] scripts/bench-locations.sh [DIR] [--no-check]
 #
 # Before and after the views it prints a host-speed probe: the 1e14 view at 320x180 on one
-# thread, the fastest of three runs. This VM's speed swings by up to 60 % within minutes, and
+# thread, the fastest of three runs. A shared VM's speed can swing by 60 % within minutes, and
 # every view's time moves with the probe, so compare rounds whose probes agree (of the same
 # binary: the probe is the build under test).
 #
 # Needs the release binary (cargo build --release -p jungck-cli) and python3 (for 2/zoom).
 set -euo pipefail
-dir=${1:-../shared/bench-locations}
-check=${2:-}
+dir=$(dirname "$0")/../benches/locations
+check=
+for a in "$@"; do
+  case $a in --no-check) check=$a ;; *) dir=$a ;; esac
+done
 bin=${JUNGCK:-target/release/jungck}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

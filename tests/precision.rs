@@ -155,7 +155,7 @@ fn unit_weights_give_the_classical_orbit_at_every_precision() {
 #[test]
 fn mann_n2_is_conjugate_to_the_classical_quadratic_map() {
     // w = αx + (1−α)/2 turns Mann's x' = (1−α)x + α(x² + c) into w' = w² + C with
-    // C = α²c + (1−α²)/4 (shared/seed/NOTES.md).
+    // C = α²c + (1−α²)/4.
     let d = |s: &str| s.parse::<jungck::core::Decimal>().unwrap();
     let p = SchemeParams::new(SchemeKind::Mann, 2, d("0.3"), d("1"), d("1")).unwrap();
     let bits = 400;

@@ -27,7 +27,7 @@ enum Command {
     /// Compute one orbit x_0 = z0, x_k+1 = F(x_k) in f32, f64 or MPFR (default: the paper's
     /// quadratic Table 1).
     Orbit(Box<orbit_cmd::OrbitArgs>),
-    /// Regenerate the seed paper's tables and figures beside our values, with plots.
+    /// Regenerate the paper's tables and figures beside our values, with plots.
     Paper(paper_cmd::PaperArgs),
     /// Render a Relative Superior Mandelbrot set (pixel = c) to PNG, optionally with raw counts.
     Mandelbrot(Box<render_cmd::MandelbrotArgs>),

@@ -1,4 +1,5 @@
-//! `jungck paper`: the seed paper's orbit tables recomputed beside the printed values.
+//! `jungck paper`: the orbit tables of "New Julia and Mandelbrot Sets for Jungck Ishikawa
+//! Iterates" (Joshi, Chauhan and Negi) recomputed beside the printed values, and its figures.
 
 use crate::args::parse_precision;
 use crate::out::outln;
@@ -111,8 +112,8 @@ fn html_escape(s: &str) -> String {
 
 fn index_html(tables: &[TableResult], figs: &[FigureResult]) -> String {
     let mut h = String::from(
-        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>jungck: the seed paper \
-         reproduced</title>\n<style>body{font-family:sans-serif;max-width:1300px;margin:auto}\
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>jungck: New Julia and \
+         Mandelbrot Sets for Jungck Ishikawa Iterates, reproduced</title>\n<style>body{font-family:sans-serif;max-width:1300px;margin:auto}\
          figure{display:inline-block;margin:8px;width:400px;vertical-align:top}\
          img{width:100%}figcaption{font-size:13px}</style></head><body>\n\
          <h1>New Julia and Mandelbrot Sets for Jungck Ishikawa Iterates, reproduced</h1>\n\
@@ -176,7 +177,7 @@ fn markdown(t: &TableResult, bits: u32) -> String {
     if let Some(r) = tb.remark {
         let _ = writeln!(s, "Note: {r}.\n");
     }
-    s.push_str("| row | k | paper | ours | match | truncated (NOTES.md reading) | Re x_k |\n");
+    s.push_str("| row | k | paper | ours | match | truncated | Re x_k |\n");
     s.push_str("|---:|---:|---:|---:|:---:|---:|---:|\n");
     for r in &t.mpfr {
         let _ = writeln!(
@@ -276,7 +277,8 @@ pub fn run(args: &PaperArgs) -> Result<()> {
         })
         .collect();
     let mut summary = String::from(
-        "# The seed paper's orbit tables, recomputed\n\n\
+        "# The orbit tables of \"New Julia and Mandelbrot Sets for Jungck Ishikawa Iterates\", \
+         recomputed\n\n\
          | table | rows | match the paper | match plain truncation | f64 = MPFR |\n\
          |---|---:|---:|---:|:---:|\n",
     );
@@ -305,8 +307,8 @@ pub fn run(args: &PaperArgs) -> Result<()> {
     }
     summary.push_str(
         "\nThe paper printed every computed value rounded to 5 decimals and cut the 4-decimal \
-         tables to 4; row 1 is z0 as typed. Plain truncation of the exact value (the reading of \
-         shared/seed/NOTES.md) misses the rows just below a digit boundary.\n",
+         tables to 4; row 1 is z0 as typed. Plain truncation of the exact value, the other \
+         natural reading, misses the rows just below a digit boundary.\n",
     );
     write(&args.out.join("tables.md"), &summary)?;
     outln!("wrote {}", args.out.join("tables.md").display())?;

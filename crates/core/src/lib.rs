@@ -14,7 +14,7 @@
 //! - [`settle`]: proven tubes around non-escaping reference orbits (interior settling).
 //! - [`orbit`]: orbits with escape and convergence detection.
 //! - [`decimal`]: exact decimal and complex literals, the paper's notation.
-//! - [`paper`]: the seed paper's orbit tables as printed.
+//! - [`paper`]: the paper's orbit tables as printed.
 //!
 //! This crate never depends on rug (see `docs/ARCHITECTURE.md`).
 

@@ -1,5 +1,5 @@
-//! The seed paper's nine orbit tables, exactly as printed ("New Julia and Mandelbrot Sets for
-//! Jungck Ishikawa Iterates", section III.5).
+//! The nine orbit tables of "New Julia and Mandelbrot Sets for Jungck Ishikawa Iterates"
+//! (Joshi, Chauhan and Negi, section III.5), exactly as printed.
 //!
 //! Row `r` of a table is `x_{r−1}`, and the printed column `|Sz|` is `|Re x_k|`. Every table
 //! uses `c = 0.1` and the Jungck–Ishikawa scheme with `S z = z`.
@@ -7,8 +7,8 @@
 //! How the values were printed, measured against exact orbits (see [`printed_form`], [`typed_form`]):
 //! every computed value was rounded to 5 decimals, and the 4-decimal tables then drop the fifth
 //! digit. Row 1 is the starting point as typed, truncated. With this reading all rows of eight
-//! tables reproduce digit for digit. Plain truncation of the exact value — the reading in
-//! `shared/seed/NOTES.md` — fails on 19 rows of six tables, every one of them a value within
+//! tables reproduce digit for digit. Plain truncation of the exact value, the other natural
+//! reading, fails on 19 rows of six tables, every one of them a value within
 //! 10⁻⁵ below a printed digit boundary (e.g. quadratic Table 1, row 7: the exact 0.1015989… is
 //! printed 0.1016).
 
@@ -214,8 +214,8 @@ pub const TABLES: [PaperTable; 9] = [
         decimals: 5,
         rows: &B3,
         remark: Some(
-            "row 20 is printed 0.10009 in the seed text, which is the exact value 0.100094... rounded; \
-             shared/seed/NOTES.md reports a misprint 0.10010 there that this copy does not show",
+            "row 20 is printed 0.10009, which is the exact value 0.100094... rounded (a copy of the \
+             paper that shows 0.10010 there has a misprint)",
         ),
     },
 ];
@@ -245,7 +245,7 @@ pub struct RowCheck {
     /// Our `Re x_{r−1}` printed the way the paper prints: row 1 (the typed `z0`) by
     /// [`typed_form`], computed rows by [`printed_form`].
     pub ours: String,
-    /// Our `|Re x_{r−1}|` truncated to the table's decimals (the reading of `NOTES.md`).
+    /// Our `|Re x_{r−1}|` truncated to the table's decimals (the other reading, which fails).
     pub truncated: String,
     /// `Re x_{r−1}` with every digit of the number type.
     pub exact_re: String,
@@ -312,7 +312,7 @@ impl PaperTable {
 pub enum FigurePlane {
     /// Pixel = z0, c fixed.
     Julia,
-    /// Pixel = c, z0 = 0 (the captions' "c = 0.1" has no meaning there; see NOTES.md).
+    /// Pixel = c, z0 = 0 (the captions' "c = 0.1" has no meaning in the parameter plane).
     Mandelbrot,
 }
 

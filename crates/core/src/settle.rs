@@ -255,8 +255,8 @@ pub fn settle_radii(
             // Several rounds of one cycle (`mpfr::reference` stores a short one so): the
             // closed tube of one round holds on every round (a pixel inside it at a round's
             // end is inside it at `s`), so one round is computed and repeated. (Over all
-            // rounds every backward pass costs as many times more: the interior bench view's
-            // 2 000-step orbit of a fixed point made its render 78 % slower.)
+            // rounds every backward pass would cost as many times more: for a 2 000-step
+            // stored orbit of a fixed point, most of an interior view's render.)
             let one = settle_radii(params, c, dc, &xs[..=s + q], cycle);
             return (0..xs.len())
                 .map(|k| match k {

@@ -142,8 +142,7 @@ impl Default for Colouring {
 
 /// The image of `counts` under `col`.
 pub fn colourize(counts: &Counts, col: &Colouring) -> RgbImage {
-    // (Per pixel in parallel: on a 1280×720 `1e14` render, serial colouring and writing took
-    // 0.08–0.11 s of ~0.5 s; now 0.065 s.)
+    // (Per pixel in parallel: serial colouring is a noticeable share of a fast render.)
     let nu: Vec<Option<f64>> = counts
         .counts
         .par_iter()

@@ -16,7 +16,7 @@ pub(crate) struct Prepared {
     /// `c` of the references (the centre for Mandelbrot images, the fixed `c` for Julia).
     pub(super) c: Cx<Mpfr>,
     /// `c` rounded to `f64` (every pixel's escape radius and colour start from it; converting
-    /// per pixel was 1.5 % of the 1e14 view).
+    /// it per pixel would be a measurable share of a shallow view).
     pub(super) c_f64: (f64, f64),
     /// The pixel-plane centre in MPFR.
     pub(super) center: Cx<Mpfr>,
@@ -422,7 +422,6 @@ impl Prepared {
     pub(crate) fn dc_max(&self) -> f64 {
         self.maker.dc_max
     }
-
 
     /// The count of pixel `(row, col)` in direct MPFR (the `mpfr` engine's pixel).
     pub fn mpfr_count(&self, row: u32, col: u32) -> u32 {

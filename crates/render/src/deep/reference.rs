@@ -178,7 +178,8 @@ impl RefMaker {
 
     /// [`Self::finish`], with `beside` run on the orbit while its BLA table is built: the
     /// table's passes are parallel, `beside` (the common start, a serial series run) takes a
-    /// core they would leave idle between passes. (On 4e533 the two took 0.22 s and 0.28 s.)
+    /// core they would leave idle between passes (on the deep benchmark views the two take
+    /// about as long).
     pub(super) fn finish_beside<T: Send>(
         &self,
         orbit: ReferenceOrbit,
