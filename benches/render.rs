@@ -5,21 +5,15 @@
 //! The view is inside the set, with cycle detection off, so every pixel runs `max_iter` steps
 //! and the figure is the raw kernel speed; `with_cycles` shows what detection saves.
 
+#[path = "../tests/common/mod.rs"]
+#[allow(dead_code)] // (this bench uses only the renderer helper)
+mod common;
+
+use common::render;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use jungck::core::{ComplexDecimal, SchemeParams};
-use jungck::render::{
-    Counts, Engine, EngineOptions, Plane, RenderError, RenderOptions, RenderSpec, Renderer, View,
-};
+use jungck::render::{EngineOptions, Plane, RenderSpec, View};
 
-/// The counts of the `f64` engine with `opts`, through the renderer.
-fn render(s: &RenderSpec, opts: EngineOptions, limit: u64) -> Result<Counts, RenderError> {
-    let o = RenderOptions {
-        f64: opts,
-        memory_limit: limit,
-        ..RenderOptions::engine(Engine::F64)
-    };
-    Renderer::new(s, &o, None)?.render()
-}
 use num_complex::Complex64;
 use std::hint::black_box;
 use std::time::Duration;

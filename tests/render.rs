@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::render;
 use common::{mandel, spec};
 use jungck::core::complex::Cx;
 use jungck::core::orbit::{OrbitOptions, Outcome, orbit};
@@ -10,21 +11,9 @@ use jungck::core::real::Real;
 use jungck::core::{Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::Mpfr;
 use jungck::render::engine::count_scalar;
-use jungck::render::{
-    Counts, Engine, EngineOptions, Isa, Plane, RenderError, RenderOptions, RenderSpec, Renderer,
-};
+use jungck::render::{EngineOptions, Isa, Plane, RenderSpec};
 
 const LIMIT: u64 = 1 << 30;
-
-/// The counts of the `f64` engine with `opts`, through the renderer.
-fn render(s: &RenderSpec, opts: EngineOptions, limit: u64) -> Result<Counts, RenderError> {
-    let o = RenderOptions {
-        f64: opts,
-        memory_limit: limit,
-        ..RenderOptions::engine(Engine::F64)
-    };
-    Renderer::new(s, &o, None)?.render()
-}
 
 /// The contract's count of one pixel by MPFR at `bits`, from the identical f64 point.
 fn mpfr_count(s: &RenderSpec, point: (f64, f64), bits: u32) -> u32 {

@@ -1,8 +1,11 @@
-//! Render specs from literals, shared by the cross-crate tests and the deep benches
-//! (`benches/deep.rs` includes this file by path).
+//! Render specs from literals and the f64 engine through the renderer, shared by the
+//! cross-crate tests and the benches (`benches/deep.rs` and `benches/render.rs` include this
+//! file by path).
 
 use jungck::core::{ComplexDecimal, SchemeParams};
-use jungck::render::{Plane, RenderSpec, View};
+use jungck::render::{
+    Counts, Engine, EngineOptions, Plane, RenderError, RenderOptions, RenderSpec, Renderer, View,
+};
 
 /// A spec of `w`×`h` pixels about `center` with half-height `radius`, proven escape radius.
 pub fn spec(
@@ -33,4 +36,15 @@ pub fn mandel() -> Plane {
     Plane::Mandelbrot {
         z0: ComplexDecimal::zero(),
     }
+}
+
+/// The counts of the `f64` engine with `opts`, through the renderer.
+#[allow(dead_code)] // (not every test file renders with the f64 engine)
+pub fn render(s: &RenderSpec, opts: EngineOptions, limit: u64) -> Result<Counts, RenderError> {
+    let o = RenderOptions {
+        f64: opts,
+        memory_limit: limit,
+        ..RenderOptions::engine(Engine::F64)
+    };
+    Renderer::new(s, &o, None)?.render()
 }

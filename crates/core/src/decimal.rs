@@ -109,20 +109,7 @@ impl Decimal {
         let keep = (len - drop) as usize;
         let mut kept: Vec<u8> = self.digits.as_bytes()[..keep].to_vec();
         if self.digits.as_bytes()[keep] >= b'5' {
-            let mut i = kept.len();
-            loop {
-                if i == 0 {
-                    kept.insert(0, b'1');
-                    break;
-                }
-                i -= 1;
-                if kept[i] == b'9' {
-                    kept[i] = b'0';
-                } else {
-                    kept[i] += 1;
-                    break;
-                }
-            }
+            increment_digits(&mut kept);
         }
         let text = String::from_utf8(kept).expect("ASCII digits");
         format!("{}{text}e{power}", if self.negative { "-" } else { "" })
@@ -463,6 +450,19 @@ pub fn truncate_abs_fixed(sci: &str, decimals: usize) -> String {
     }
 }
 
+/// Adds one unit in the last place to ASCII decimal digits, carrying (`999` becomes `1000`).
+fn increment_digits(digits: &mut Vec<u8>) {
+    for d in digits.iter_mut().rev() {
+        if *d == b'9' {
+            *d = b'0';
+        } else {
+            *d += 1;
+            return;
+        }
+    }
+    digits.insert(0, b'1');
+}
+
 /// `|v|` of a scientific string in fixed point with `decimals` decimals, rounded half-up.
 ///
 /// The string should carry all the digits of its number type: then a tie (a 5 followed only by
@@ -473,20 +473,7 @@ pub fn round_abs_fixed(sci: &str, decimals: usize) -> String {
     let mut digits: Vec<u8> = int_part.bytes().chain(frac.bytes()).collect();
     let round_up = digits.pop().is_some_and(|d| d >= b'5');
     if round_up {
-        let mut i = digits.len();
-        loop {
-            if i == 0 {
-                digits.insert(0, b'1');
-                break;
-            }
-            i -= 1;
-            if digits[i] == b'9' {
-                digits[i] = b'0';
-            } else {
-                digits[i] += 1;
-                break;
-            }
-        }
+        increment_digits(&mut digits);
     }
     let s = String::from_utf8(digits).expect("ASCII digits");
     let split = s.len() - decimals;

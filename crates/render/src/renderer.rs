@@ -13,7 +13,6 @@ use crate::engine::{Counts, EngineOptions, Kernel, KernelChoice, Partial, Render
 use crate::view::{Plane, RenderSpec, View, ViewError, default_memory_limit};
 use jungck_core::real::Real;
 use jungck_mpfr::Mpfr;
-use jungck_mpfr::reference::view_bits;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Why a render was refused or could not finish. Every message names the parameter to change.
@@ -334,11 +333,7 @@ impl Renderer {
         if other.view.validate_common(u64::MAX).is_err() {
             return no("the view is invalid");
         }
-        let mut need = view_bits(&other.view.center, &other.view.radius, other.view.height);
-        if let Plane::Julia { c } = &other.plane {
-            need = need.max(view_bits(c, &other.view.radius, other.view.height));
-        }
-        if need > u64::from(p.bits()) {
+        if crate::deep::bits_needed(other) > u64::from(p.bits()) {
             return no("the view needs more precision than the references have");
         }
         if matches!(other.plane, Plane::Mandelbrot { .. }) {

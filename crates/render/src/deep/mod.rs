@@ -31,8 +31,8 @@ mod tests;
 use jump::*;
 use lanes::*;
 use mpfr::*;
-pub(crate) use prepare::Prepared;
 use prepare::*;
+pub(crate) use prepare::{Prepared, bits_needed};
 use reference::*;
 use scalar::*;
 

@@ -63,11 +63,7 @@ impl Prepared {
             Plane::Julia { c } => (false, c.clone(), ComplexDecimal::zero()),
             Plane::Mandelbrot { z0 } => (true, spec.view.center.clone(), z0.clone()),
         };
-        let mut need = view_bits(&spec.view.center, &spec.view.radius, spec.view.height);
-        if !mandelbrot {
-            // Julia images also need the fixed c to the pixels' accuracy.
-            need = need.max(view_bits(&c_dec, &spec.view.radius, spec.view.height));
-        }
+        let need = bits_needed(spec);
         if need > u64::from(MAX_PRECISION) {
             return Err(DeepError::PrecisionTooHigh { need });
         }
@@ -135,49 +131,8 @@ impl Prepared {
         let (mut main, mut ref_c, mut shift, mut nucleus) =
             (None, c.clone(), Cx::new(Fx::ZERO, Fx::ZERO), None);
         if with_refs && mandelbrot {
-            // A centre that escapes before max_iter makes a short reference: every pixel that
-            // lives longer must rebase and run without BLA past its end. The nucleus of the
-            // minibrot the view is about never escapes. Its period shows while the centre's
-            // orbit is computed (the ball method), and Newton by perturbation finds it to about
-            // 2^-50 of the half-diagonal (math.md §8.5).
-            let mut det = PeriodDetector::new(&spec.params, half_diag);
-            let centre = reference_orbit_until(
-                &spec.params,
-                &c,
-                main_start,
-                spec.max_iter,
-                spec.bailout.as_ref(),
-                cancel,
-                &mut |st, next| det.push(st, next),
-            )
-            .ok_or(DeepError::Cancelled)?;
-            let period =
-                (!centre.lasts(spec.max_iter) && !centre.escaped).then_some(centre.len() as u32);
-            let found = period.and_then(|period| {
-                let u = nucleus_offset(&spec.params, &centre.fx, period, half_diag)?;
-                let mut cn = c.clone();
-                cn.add_assign(&Cx::new(from_fx(u.re, bits), from_fx(u.im, bits)));
-                Some((cn, u, period))
-            });
-            // The centre's orbit stays while the one that replaces it is computed.
-            if period.is_some() {
-                fits(Reference::bytes_for(centre.len() as u64))?;
-            }
-            if let Some((cn, u, period)) = found {
-                // One period is the whole reference: at its end `X_p ≈ z0`, the start, and
-                // every pixel rebases there (any orbit at the same `c` is a valid reference), so
-                // the orbit need not stay periodic to max_iter, nor the nucleus be exact. An
-                // error `e` only leaves `|X_p − z0| ≈ |dX_p/dc|·e`, far below the pixels' own
-                // `|δ_p| ≈ |dX_p/dc|·|Δc|` for `e ≈ 2^-50ρ`.
-                main = Some(orbit(&cn, main_start, period)?);
-                ref_c = cn;
-                shift = u;
-                nucleus = Some(period);
-            } else if centre.escaped || centre.lasts(spec.max_iter) {
-                main = Some(centre);
-            } else {
-                main = Some(orbit(&c, main_start, spec.max_iter)?);
-            }
+            let m = nucleus_reference(spec, &c, main_start, half_diag, bits, cancel, &fits)?;
+            (main, ref_c, shift, nucleus) = (Some(m.orbit), m.c, m.shift, m.period);
         } else if with_refs {
             main = Some(orbit(&c, main_start, spec.max_iter)?);
         }
@@ -434,6 +389,94 @@ impl Prepared {
         }
         dispatch(self.spec.params.kind, One(self, row, col))
     }
+}
+
+/// MPFR bits the pixels of `spec` need: the centre's (and for Julia views the fixed `c`'s)
+/// digits to the pixel size.
+pub(crate) fn bits_needed(spec: &RenderSpec) -> u64 {
+    let v = &spec.view;
+    let mut need = view_bits(&v.center, &v.radius, v.height);
+    if let Plane::Julia { c } = &spec.plane {
+        // Julia images also need the fixed c to the pixels' accuracy.
+        need = need.max(view_bits(c, &v.radius, v.height));
+    }
+    need
+}
+
+/// The main reference of a Mandelbrot view, its `c`, its offset from the view's centre and
+/// the nucleus's period when it is one.
+struct MainReference {
+    orbit: ReferenceOrbit,
+    c: Cx<Mpfr>,
+    shift: Cx<Fx>,
+    period: Option<u32>,
+}
+
+/// The main reference of a Mandelbrot view centred at `c`: one period of the nucleus near the
+/// centre when there is one, else the centre's own orbit. A centre that escapes before
+/// max_iter makes a short reference: every pixel that lives longer must rebase and run
+/// without BLA past its end. The nucleus of the minibrot the view is about never escapes. Its
+/// period shows while the centre's orbit is computed (the ball method), and Newton by
+/// perturbation finds it to about 2^-50 of the half-diagonal (math.md §8.5). `fits` checks
+/// the memory with an orbit of that many bytes beside the references.
+fn nucleus_reference(
+    spec: &RenderSpec,
+    c: &Cx<Mpfr>,
+    start: &Cx<Mpfr>,
+    half_diag: Fx,
+    bits: u32,
+    cancel: Option<&AtomicBool>,
+    fits: &dyn Fn(u64) -> Result<(), DeepError>,
+) -> Result<MainReference, DeepError> {
+    let orbit = |c: &Cx<Mpfr>, len: u32| {
+        reference_orbit(&spec.params, c, start, len, spec.bailout.as_ref(), cancel)
+            .ok_or(DeepError::Cancelled)
+    };
+    let mut det = PeriodDetector::new(&spec.params, half_diag);
+    let centre = reference_orbit_until(
+        &spec.params,
+        c,
+        start,
+        spec.max_iter,
+        spec.bailout.as_ref(),
+        cancel,
+        &mut |st, next| det.push(st, next),
+    )
+    .ok_or(DeepError::Cancelled)?;
+    let period = (!centre.lasts(spec.max_iter) && !centre.escaped).then_some(centre.len() as u32);
+    let found = period.and_then(|period| {
+        let u = nucleus_offset(&spec.params, &centre.fx, period, half_diag)?;
+        let mut cn = c.clone();
+        cn.add_assign(&Cx::new(from_fx(u.re, bits), from_fx(u.im, bits)));
+        Some((cn, u, period))
+    });
+    // The centre's orbit stays while the one that replaces it is computed.
+    if period.is_some() {
+        fits(Reference::bytes_for(centre.len() as u64))?;
+    }
+    let at_centre = |orbit| MainReference {
+        orbit,
+        c: c.clone(),
+        shift: Cx::new(Fx::ZERO, Fx::ZERO),
+        period: None,
+    };
+    Ok(if let Some((cn, u, period)) = found {
+        // One period is the whole reference: at its end `X_p ≈ z0`, the start, and every pixel
+        // rebases there (any orbit at the same `c` is a valid reference), so the orbit need
+        // not stay periodic to max_iter, nor the nucleus be exact. An error `e` only leaves
+        // `|X_p − z0| ≈ |dX_p/dc|·e`, far below the pixels' own `|δ_p| ≈ |dX_p/dc|·|Δc|` for
+        // `e ≈ 2^-50ρ`.
+        MainReference {
+            orbit: orbit(&cn, period)?,
+            c: cn,
+            shift: u,
+            period: Some(period),
+        }
+    } else if centre.escaped || centre.lasts(spec.max_iter) {
+        at_centre(centre)
+    } else {
+        at_centre(orbit(c, spec.max_iter)?)
+    })
 }
 
 /// The critical points of `F` at `c` (Aberth in `f64`; multiple roots converge slowly, so the
