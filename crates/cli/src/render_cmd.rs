@@ -509,11 +509,9 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
     let mut partial = resume_state(job, &cp, &text, run)?;
     install_interrupt_handler();
     let start = std::time::Instant::now();
-    if run.verbose && opts.engine.resolve(&job.spec) != Engine::F64 {
-        eprintln!(
-            "computing the reference orbits ({} engine)",
-            opts.engine.resolve(&job.spec).name()
-        );
+    let engine = opts.engine.resolve(&job.spec);
+    if run.verbose && engine != Engine::F64 {
+        eprintln!("computing the reference orbits ({} engine)", engine.name());
     }
     let renderer = match Renderer::new(&job.spec, &opts, Some(&CANCEL)) {
         Ok(r) => r,

@@ -164,15 +164,8 @@ pub struct Partial {
 }
 
 impl Partial {
-    /// An empty render of `spec`, after validating it (sizes, radius, memory).
-    pub fn new(spec: &RenderSpec, memory_limit: u64) -> Result<Partial, ViewError> {
-        spec.view.validate(memory_limit)?;
-        check_max_iter(spec.max_iter)?;
-        Ok(Partial::new_unchecked(spec))
-    }
-
-    /// An empty render of `spec` whose view the caller has validated (the deep engines check
-    /// it their own way).
+    /// An empty render of `spec`, whose view and memory the caller has validated
+    /// ([`crate::Renderer::new`] does, for the engine it runs).
     pub fn new_unchecked(spec: &RenderSpec) -> Partial {
         let (w, h) = (spec.view.width as usize, spec.view.height as usize);
         Partial {
@@ -221,18 +214,6 @@ pub struct RenderControl<'a> {
     pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
     pub progress: Option<&'a (dyn Fn(usize, usize) + Sync)>,
     pub after_batch: Option<&'a (dyn Fn(&Partial) + Sync)>,
-}
-
-/// Renders the rows of `partial` that are not done yet, in batches of rows spread over the
-/// cores; stops early (returning `Ok(false)`) when the cancel flag is raised, without the
-/// batch in progress.
-pub(crate) fn render_into(
-    k: &Kernel,
-    isa: Isa,
-    partial: &mut Partial,
-    ctl: &RenderControl,
-) -> Result<bool, ViewError> {
-    run_batches(k.spec, partial, ctl, |spans| k.spans(spans, isa))
 }
 
 /// Which columns of the view a span of a row holds: its `j`-th pixel is column
@@ -292,7 +273,8 @@ pub(crate) fn run_batches(
     }
     let todo: Vec<usize> = (0..h).filter(|&r| !partial.done[r]).collect();
     let total = todo.len();
-    for (b, chunk) in todo.chunks(batch_rows()).enumerate() {
+    let mut finished = 0;
+    for chunk in todo.chunks(batch_rows()) {
         if cancelled(ctl) {
             return Ok(false);
         }
@@ -325,8 +307,9 @@ pub(crate) fn run_batches(
         for &r in chunk {
             done[r] = true;
         }
+        finished += chunk.len();
         if let Some(cb) = ctl.progress {
-            cb((b * batch_rows() + chunk.len()).min(total), total);
+            cb(finished, total);
         }
         if let Some(cb) = ctl.after_batch {
             cb(partial);

@@ -255,7 +255,8 @@ impl Renderer {
         let before = partial.counts.iterations;
         let done = match &self.inner {
             Inner::F64(o) => {
-                crate::engine::render_into(&Kernel::new(&self.spec, o), o.isa, partial, ctl)?
+                let k = Kernel::new(&self.spec, o);
+                crate::engine::run_batches(&self.spec, partial, ctl, |s| k.spans(s, o.isa))?
             }
             Inner::Deep(p) => p.render_into(partial, ctl)?,
         };
@@ -319,12 +320,7 @@ impl Renderer {
         if other.params != s.params || other.max_iter != s.max_iter || other.bailout != s.bailout {
             return no("the scheme, max-iter or bailout differ");
         }
-        let same_plane = match (&s.plane, &other.plane) {
-            (Plane::Julia { c: a }, Plane::Julia { c: b }) => a == b,
-            (Plane::Mandelbrot { z0: a }, Plane::Mandelbrot { z0: b }) => a == b,
-            _ => false,
-        };
-        if !same_plane {
+        if other.plane != s.plane {
             return no("the plane or its fixed value differs");
         }
         let Inner::Deep(p) = &self.inner else {
@@ -344,9 +340,8 @@ impl Renderer {
             d.sub_assign(&centre);
             let far = d.to_f64();
             let radius = Mpfr::from_decimal(&other.view.radius, &bits).to_f64();
-            let (w, h) = (f64::from(other.view.width), f64::from(other.view.height));
-            let step = 2.0 * radius / h;
-            let reach = far.0.hypot(far.1) + step * (0.5 * (w * w + h * h).sqrt() + 1.0);
+            let step = 2.0 * radius / f64::from(other.view.height);
+            let reach = far.0.hypot(far.1) + step * other.view.half_diagonal_pixels();
             // (A NaN reach, from a view past f64's range, is outside too.)
             let inside = reach * (1.0 + 1e-9) <= p.dc_max();
             if !inside {

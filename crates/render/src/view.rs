@@ -157,6 +157,13 @@ impl View {
         Ok(())
     }
 
+    /// Half the image's diagonal plus a pixel, in pixels: the largest distance of a pixel's
+    /// point from the centre, in units of the pixel spacing.
+    pub fn half_diagonal_pixels(&self) -> f64 {
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        0.5 * (w * w + h * h).sqrt() + 1.0
+    }
+
     /// `center … radius …` as a person writes them, for captions and messages: the centre to
     /// the pixel size (the decimal order of `2r/H`), the radius to 4 significant digits. The
     /// view itself keeps every digit (parameter files and PNGs store the exact values).

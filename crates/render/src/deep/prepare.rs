@@ -121,9 +121,8 @@ impl Prepared {
         fits(0)?;
 
         // The largest |Δc| of the image about the view's centre: half its diagonal plus a pixel.
-        let (w, h) = (f64::from(spec.view.width), f64::from(spec.view.height));
         let mut half_diag = step;
-        half_diag.mul_assign(&Fx::from(0.5 * (w * w + h * h).sqrt() + 1.0));
+        half_diag.mul_assign(&Fx::from(spec.view.half_diagonal_pixels()));
         let orbit = |c: &Cx<Mpfr>, s: &Cx<Mpfr>, len: u32| {
             reference_orbit(&spec.params, c, s, len, spec.bailout.as_ref(), cancel)
                 .ok_or(DeepError::Cancelled)
