@@ -9,6 +9,7 @@ use jungck_core::params::{
 };
 use jungck_core::real::{bits_for_digits, digits_for_bits};
 use jungck_mpfr::{MAX_PRECISION, MIN_PRECISION, check_precision};
+use jungck_render::Destination;
 use std::path::Path;
 
 /// A request that cannot be carried out as given (exit code 2, like clap's own errors).
@@ -75,12 +76,38 @@ pub fn parse_whole(s: &str, lo: u64, hi: u64, unit: &str) -> Result<u64, String>
     Ok(v)
 }
 
-/// Refuses, before any work, an output path that cannot be written.
-pub fn check_outputs<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<(), UsageError> {
-    for p in paths {
-        jungck_render::check_writable(p).map_err(|e| UsageError(e.to_string()))?;
+/// What a command prints on standard output when no file is named, as a path of
+/// [`check_outputs`]: a `-` output beside it would interleave with it.
+pub fn printed() -> &'static Path {
+    Path::new(jungck_render::STDOUT_PATH)
+}
+
+/// Refuses, before any work, what the outputs of one command cannot do: a path that cannot be
+/// written (see [`jungck_render::check_writable`]), two outputs that name the same file (after
+/// links, `.` and `..`), and two outputs on standard output (`-`, or what a command prints
+/// there). `outputs` pairs each path with the option that names it, for the message. Returns
+/// where each output goes, in order.
+pub fn check_outputs(outputs: &[(&str, &Path)]) -> Result<Vec<Destination>, UsageError> {
+    let mut dests: Vec<Destination> = Vec::with_capacity(outputs.len());
+    for (i, &(flag, path)) in outputs.iter().enumerate() {
+        let d = jungck_render::check_writable(path).map_err(|e| UsageError(e.to_string()))?;
+        if let Some(j) = dests.iter().position(|o| o.identity() == d.identity()) {
+            let other = outputs[j].0;
+            return Err(UsageError(if d == Destination::Stdout {
+                format!(
+                    "{other} and {flag} both go to standard output (-): only one output can; \
+                     name a file for the other"
+                )
+            } else {
+                format!(
+                    "{other} and {flag} both write {}: give each output its own file",
+                    outputs[i].1.display()
+                )
+            }));
+        }
+        dests.push(d);
     }
-    Ok(())
+    Ok(dests)
 }
 
 pub fn parse_iterations(s: &str) -> Result<usize, String> {

@@ -106,7 +106,13 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.downcast_ref::<out::Closed>().is_some() => ExitCode::SUCCESS,
+        Err(e)
+            if e.downcast_ref::<out::Closed>().is_some()
+                || e.downcast_ref::<jungck_render::OutputError>()
+                    .is_some_and(|o| o.is_closed_stdout()) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<render_cmd::Interrupted>().is_some()

@@ -47,10 +47,10 @@ pub struct OrbitArgs {
     #[arg(long)]
     pub stages: bool,
     /// Write the output to this file (atomically) instead of standard output.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
-    /// Draw |x_k| against k into this PNG.
-    #[arg(long)]
+    /// Draw |x_k| against k into this PNG (`-` for standard output, with --out naming a file).
+    #[arg(long, allow_hyphen_values = true)]
     pub plot: Option<PathBuf>,
 }
 
@@ -99,7 +99,14 @@ pub fn run(args: &OrbitArgs) -> Result<()> {
         ))
         .into());
     }
-    crate::args::check_outputs(args.out.iter().chain(args.plot.iter()).map(|p| p.as_path()))?;
+    let mut outputs = vec![match &args.out {
+        Some(p) => ("--out", p.as_path()),
+        None => ("the table (printed without --out)", crate::args::printed()),
+    }];
+    if let Some(p) = &args.plot {
+        outputs.push(("--plot", p));
+    }
+    crate::args::check_outputs(&outputs)?;
     let report = with_real(
         nt,
         Compute {

@@ -61,20 +61,23 @@ pub struct ImageArgs {
     #[arg(long, default_value = "histogram", value_parser = parse_scale)]
     pub scale: Scale,
     /// Iterations per palette cycle (linear scale; cycles per 8 units of ln(1+count) for log).
-    #[arg(long, default_value = "32", value_parser = parse_positive, allow_hyphen_values = true)]
-    pub period: Decimal,
-    /// The PNG to write (atomically).
-    #[arg(long)]
+    #[arg(long, default_value = "32", value_parser = parse_period, allow_hyphen_values = true)]
+    pub period: f64,
+    /// The PNG to write (atomically; through a symbolic link to its target; `-` for standard
+    /// output).
+    #[arg(long, allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
-    /// Also write the raw counts as a NumPy <u4 array of shape (height, width).
-    #[arg(long)]
+    /// Also write the raw counts as a NumPy <u4 array of shape (height, width) (`-` for
+    /// standard output).
+    #[arg(long, allow_hyphen_values = true)]
     pub counts: Option<PathBuf>,
     /// Take every render parameter from this file (written by --save-params; coordinates as
     /// strings, so no digit is lost); options that would contradict it are refused.
     #[arg(long)]
     pub params: Option<PathBuf>,
-    /// Write the render's parameters to this file (atomically), to edit or reuse with --params.
-    #[arg(long)]
+    /// Write the render's parameters to this file (atomically; `-` for standard output), to
+    /// edit or reuse with --params.
+    #[arg(long, allow_hyphen_values = true)]
     pub save_params: Option<PathBuf>,
     #[command(flatten)]
     pub run: RunArgs,
@@ -142,6 +145,16 @@ fn parse_check(s: &str) -> Result<usize, String> {
     parse_whole(s, 1, MAX_CHECK_PIXELS, " of pixels").map(|v| v as usize)
 }
 
+/// A palette period: a number with `1e-100 <= period < 1e100` (it divides counts in `f64`).
+fn parse_period(s: &str) -> Result<f64, String> {
+    let msg = || "must be a number with 1e-100 <= period < 1e100, e.g. 32".to_string();
+    let d = crate::args::parse_decimal(s).map_err(|_| msg())?;
+    if d.is_negative() || d.order().is_none_or(|o| !(-100..100).contains(&o)) {
+        return Err(msg());
+    }
+    d.canonical().parse().map_err(|_| msg())
+}
+
 fn parse_epsilon(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if v > 0.0 && (1e-300..1.0).contains(&v) => Ok(v),
@@ -200,30 +213,45 @@ pub struct JuliaArgs {
 pub struct RerenderArgs {
     /// A PNG written by jungck.
     pub image: PathBuf,
-    /// Where to write the new PNG (default: IMAGE-rerender.png beside it).
-    #[arg(long)]
+    /// Where to write the new PNG (default: IMAGE-rerender.png beside it; `-` for standard
+    /// output).
+    #[arg(long, allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
-    /// Also write the raw counts.
-    #[arg(long)]
+    /// Also write the raw counts (`-` for standard output).
+    #[arg(long, allow_hyphen_values = true)]
     pub counts: Option<PathBuf>,
-    /// Write the image's parameters to this file.
-    #[arg(long)]
+    /// Write the image's parameters to this file (`-` for standard output).
+    #[arg(long, allow_hyphen_values = true)]
     pub save_params: Option<PathBuf>,
     #[command(flatten)]
     pub run: RunArgs,
 }
 
-/// A render stopped by Ctrl-C or SIGTERM; its checkpoint is saved (exit status 130).
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "interrupted after {done} of {total} rows; the finished rows are saved in {checkpoint}: run \
-     the same command with --resume to finish"
-)]
+/// A render stopped by Ctrl-C or SIGTERM; its checkpoint is saved when there is one (exit
+/// status 130).
+#[derive(Debug)]
 pub struct Interrupted {
     pub done: usize,
     pub total: usize,
-    pub checkpoint: String,
+    /// Where the finished rows are, or why they are not kept.
+    pub checkpoint: Result<String, &'static str>,
 }
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted after {} of {} rows", self.done, self.total)?;
+        match &self.checkpoint {
+            Ok(cp) => write!(
+                f,
+                "; the finished rows are saved in {cp}: run the same command with --resume to \
+                 finish"
+            ),
+            Err(why) => write!(f, "; nothing is saved ({why})"),
+        }
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// Ctrl-C or SIGTERM during `--check-mpfr`, after the outputs were written (exit status 130).
 #[derive(Debug, thiserror::Error)]
@@ -402,9 +430,7 @@ impl Job {
         let colouring = Colouring {
             palette: parse_palette(&get("palette")?).map_err(|e| bad("palette", e))?,
             scale: parse_scale(&get("scale")?).map_err(|e| bad("scale", e))?,
-            period: get("period")?
-                .parse()
-                .map_err(|_| bad("period", "not a number".into()))?,
+            period: parse_period(&get("period")?).map_err(|e| bad("period", e))?,
             interior: [0, 0, 0],
         };
         Ok(Job {
@@ -493,20 +519,61 @@ fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs) -> Result<Parti
     Ok(Partial::new_unchecked(&job.spec))
 }
 
-/// Renders `job` into `out` (and `counts_path`), resumable and interruptible: a checkpoint of
-/// the finished rows is kept beside the output while it runs and on Ctrl-C, and removed when
-/// the outputs are in place. Nothing is written over an output until the render is complete.
-fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArgs) -> Result<()> {
-    check_outputs(std::iter::once(out).chain(counts_path))?;
+/// What a render writes, by the options that name it.
+struct Outputs<'a> {
+    /// The PNG.
+    out: &'a Path,
+    counts: Option<&'a Path>,
+    save_params: Option<&'a Path>,
+}
+
+impl Outputs<'_> {
+    /// Checks every output up front (see [`check_outputs`]); `--check-mpfr` prints its report
+    /// on standard output, so no output may go there beside it. Returns the checkpoint path:
+    /// beside a PNG that is a file, none for a PNG that is streamed (`-`, a pipe, a device).
+    fn check(&self, run: &RunArgs) -> Result<Option<std::path::PathBuf>, UsageError> {
+        let mut list = vec![("--out", self.out)];
+        list.extend(self.counts.map(|p| ("--counts", p)));
+        list.extend(self.save_params.map(|p| ("--save-params", p)));
+        if run.check_mpfr.is_some() {
+            list.push(("--check-mpfr (its report)", crate::args::printed()));
+        }
+        let dests = check_outputs(&list)?;
+        let cp = dests[0]
+            .is_file()
+            .then(|| checkpoint::checkpoint_path(self.out));
+        if run.resume && cp.is_none() {
+            return Err(UsageError(format!(
+                "--resume needs --out to name a file ({} is not one): the checkpoint is kept \
+                 beside it",
+                self.out.display()
+            )));
+        }
+        Ok(cp)
+    }
+}
+
+/// Why an output that is not a file has no checkpoint.
+const NO_CHECKPOINT: &str = "the image is streamed, not a file, so no checkpoint is kept";
+
+/// Renders `job` into its outputs, resumable and interruptible: a checkpoint of the finished
+/// rows is kept beside a PNG file while it runs and on Ctrl-C, and removed when the outputs are
+/// in place. Nothing is written over an output until the render is complete (but the
+/// parameters, which are known at once).
+fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
+    let cp = outs.check(run)?;
+    save_params(job, outs.save_params)?;
     let opts = run.render_options();
     let text = job.to_text();
-    let cp = checkpoint::checkpoint_path(out);
     // The image's size and memory first: the checkpoint is read into an image of the view.
     job.spec
         .view
         .validate_common(opts.memory_limit)
         .map_err(|e| UsageError(e.to_string()))?;
-    let mut partial = resume_state(job, &cp, &text, run)?;
+    let mut partial = match &cp {
+        Some(cp) => resume_state(job, cp, &text, run)?,
+        None => Partial::new_unchecked(&job.spec),
+    };
     install_interrupt_handler();
     let start = std::time::Instant::now();
     let engine = opts.engine.resolve(&job.spec);
@@ -519,7 +586,7 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
             return Err(Interrupted {
                 done: partial.rows_done(),
                 total: partial.done.len(),
-                checkpoint: "(nothing: interrupted before the first row)".into(),
+                checkpoint: Err("interrupted before the first row"),
             }
             .into());
         }
@@ -537,8 +604,11 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
             b.set_position(p.rows_done() as u64);
         }
         let mut last = last_cp.lock().expect("not poisoned");
-        if last.elapsed() > CHECKPOINT_EVERY && !p.is_complete() {
-            if let Err(e) = checkpoint::save(&cp, &text, p) {
+        if let Some(cp) = cp
+            .as_deref()
+            .filter(|_| last.elapsed() > CHECKPOINT_EVERY && !p.is_complete())
+        {
+            if let Err(e) = checkpoint::save(cp, &text, p) {
                 *cp_error.lock().expect("not poisoned") = Some(e.to_string());
             }
             *last = std::time::Instant::now();
@@ -559,25 +629,43 @@ fn write_outputs(job: &Job, out: &Path, counts_path: Option<&Path>, run: &RunArg
         eprintln!("warning: could not write the checkpoint: {e}");
     }
     if !complete {
-        checkpoint::save(&cp, &text, &partial)?;
+        let checkpoint = match &cp {
+            Some(cp) => {
+                checkpoint::save(cp, &text, &partial)?;
+                Ok(cp.display().to_string())
+            }
+            None => Err(NO_CHECKPOINT),
+        };
         return Err(Interrupted {
             done: partial.rows_done(),
             total,
-            checkpoint: cp.display().to_string(),
+            checkpoint,
         }
         .into());
     }
     let render_secs = start.elapsed().as_secs_f64();
     let counts = partial.into_counts();
     let png = encode_job(job, &counts)?;
-    if let Some(p) = counts_path {
-        jungck_render::write_bytes_atomic(
-            p,
-            &npy_u32(&counts.counts, counts.height, counts.width),
-        )?;
+    // A reader of standard output that stopped early does not keep the other outputs from
+    // being written; the run then ends as quietly as a Unix filter does.
+    let mut closed = None;
+    let mut write = |p: &Path, bytes: &[u8]| match jungck_render::write_bytes_atomic(p, bytes) {
+        Err(e) if e.is_closed_stdout() => {
+            closed = Some(e);
+            Ok(())
+        }
+        r => r,
+    };
+    if let Some(p) = outs.counts {
+        write(p, &npy_u32(&counts.counts, counts.height, counts.width))?;
     }
-    jungck_render::write_bytes_atomic(out, &png)?;
-    let _ = std::fs::remove_file(&cp);
+    write(outs.out, &png)?;
+    if let Some(cp) = &cp {
+        let _ = std::fs::remove_file(cp);
+    }
+    if let Some(e) = closed {
+        return Err(e.into());
+    }
     let stats = renderer.stats();
     warn_skipped_tables(&stats, skipped_early, opts.memory_limit);
     if run.verbose {
@@ -751,13 +839,12 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
             .validate(limit)
             .map_err(|e| UsageError(e.to_string()))?;
     }
-    let period: f64 = image.period.to_string().parse().unwrap_or(32.0);
     Ok(Job {
         spec,
         colouring: Colouring {
             palette: image.palette,
             scale: image.scale,
-            period,
+            period: image.period,
             interior: [0, 0, 0],
         },
     })
@@ -797,12 +884,25 @@ fn plane_job(image: &ImageArgs, plane: Plane, given: &[&str]) -> Result<Job> {
 
 fn run_image(image: &ImageArgs, job: &Job, default_out: &str) -> Result<()> {
     let out = image.out.clone().unwrap_or_else(|| default_out.into());
-    save_params(job, image.save_params.as_deref())?;
-    write_outputs(job, &out, image.counts.as_deref(), &image.run)?;
+    let outs = Outputs {
+        out: &out,
+        counts: image.counts.as_deref(),
+        save_params: image.save_params.as_deref(),
+    };
+    write_outputs(job, &outs, &image.run)?;
     if !image.run.quiet {
-        eprintln!("wrote {} ({})", out.display(), describe(job));
+        eprintln!("wrote {} ({})", shown(&out), describe(job));
     }
     Ok(())
+}
+
+/// An output path as messages show it (`-` is standard output).
+fn shown(p: &Path) -> String {
+    if jungck_render::is_stdout(p) {
+        "the image to standard output".into()
+    } else {
+        p.display().to_string()
+    }
 }
 
 /// `given`: the ids of the options typed on the command line (to check against --params).
@@ -845,10 +945,14 @@ pub fn rerender(a: &RerenderArgs) -> Result<()> {
             .unwrap_or("image");
         a.image.with_file_name(format!("{stem}-rerender.png"))
     });
-    save_params(&job, a.save_params.as_deref())?;
-    write_outputs(&job, &out, a.counts.as_deref(), &a.run)?;
+    let outs = Outputs {
+        out: &out,
+        counts: a.counts.as_deref(),
+        save_params: a.save_params.as_deref(),
+    };
+    write_outputs(&job, &outs, &a.run)?;
     if !a.run.quiet {
-        eprintln!("wrote {}", out.display());
+        eprintln!("wrote {}", shown(&out));
     }
     Ok(())
 }

@@ -23,6 +23,9 @@ pub mod view;
 
 pub use deep::{DeepError, DeepOptions, DeepStats, Engine};
 pub use engine::{Counts, EngineOptions, Isa, Partial, RenderControl};
-pub use output::{OutputError, check_writable, write_atomic, write_bytes_atomic};
+pub use output::{
+    Destination, OutputError, STDOUT_PATH, check_writable, is_stdout, write_atomic,
+    write_bytes_atomic,
+};
 pub use renderer::{Outcome, Reach, Rect, RenderError, RenderOptions, RenderStats, Renderer};
 pub use view::{Plane, RenderSpec, Transform, View, ViewError};
