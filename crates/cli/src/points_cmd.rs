@@ -44,7 +44,7 @@ pub struct Common {
     #[arg(long, value_enum, default_value_t = PointFormat::Table)]
     pub format: PointFormat,
     /// Write the output to this file (atomically) instead of standard output.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub out: Option<PathBuf>,
 }
 
@@ -66,8 +66,9 @@ pub struct ConvergeArgs {
     /// Starting point x_0.
     #[arg(long, default_value = "-0.3124999945+0.7942708667i", value_parser = parse_complex, allow_hyphen_values = true)]
     pub z0: ComplexDecimal,
-    /// Stop at the first k with |x_k − p| < tol.
-    #[arg(long, default_value = "1e-12", value_parser = parse_positive, allow_hyphen_values = true)]
+    /// Stop at the first k with |x_k − p| < tol (1e-10000 <= tol; the orbit runs at the
+    /// precision tol needs).
+    #[arg(long, default_value = "1e-12", value_parser = parse_tol, allow_hyphen_values = true)]
     pub tol: Decimal,
     /// Give up after this many steps.
     #[arg(long, default_value = "1000000", value_parser = crate::args::parse_max_iter, allow_hyphen_values = true)]
@@ -183,8 +184,26 @@ fn json_text(v: &Value) -> String {
     s
 }
 
+/// Smallest order of `converge --tol`: the orbit runs at about `-order + 20` digits, and the
+/// steps to get there grow with them (1e-10000 takes about 20 s).
+const MIN_TOL_ORDER: i64 = -10_000;
+
+fn parse_tol(s: &str) -> Result<Decimal, String> {
+    let d = parse_positive(s)?;
+    if d.order().is_some_and(|o| o < MIN_TOL_ORDER) {
+        return Err(format!(
+            "must be a positive number of at least 1e{MIN_TOL_ORDER} (for more digits of the fixed \
+             points use fixed-points --digits)"
+        ));
+    }
+    Ok(d)
+}
+
 fn check_out(common: &Common) -> Result<(), UsageError> {
-    check_outputs(common.out.as_deref())
+    match &common.out {
+        Some(p) => check_outputs(&[("--out", p)]).map(drop),
+        None => Ok(()),
+    }
 }
 
 pub fn fixed_points(args: &FixedPointsArgs) -> Result<()> {
@@ -239,7 +258,14 @@ pub fn converge(args: &ConvergeArgs) -> Result<()> {
     let p = args.common.scheme.params()?;
     check_out(&args.common)?;
     let digits = args.common.digits as usize;
-    let r = points::converge(&p, &args.c, &args.z0, &args.tol, u64::from(args.max_iter))?;
+    let r = points::converge(
+        &p,
+        &args.c,
+        &args.z0,
+        &args.tol,
+        u64::from(args.max_iter),
+        digits,
+    )?;
     let (iterations, index, ratio) = match r.outcome {
         ConvergenceOutcome::Converged {
             iterations,

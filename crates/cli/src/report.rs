@@ -142,18 +142,23 @@ impl OrbitReport {
             let _ = writeln!(out, "# {line}");
         }
         let w = self.digits + 8;
+        let p = |s: &str| right(s, w);
         let mut head = format!(
-            "{:>6}  {:>w$}  {:>w$}  {:>w$}  {:>10}",
-            "k", "Re x_k", "Im x_k", "|x_k|", "|Re x_k|"
+            "{:>6}  {}  {}  {}  {:>10}",
+            "k",
+            p("Re x_k"),
+            p("Im x_k"),
+            p("|x_k|"),
+            "|Re x_k|"
         );
         let nst = self.rows.iter().map(|r| r.stages.len()).max().unwrap_or(0);
         if stages {
             for name in &STAGE_NAMES[..nst] {
                 let _ = write!(
                     head,
-                    "  {:>w$}  {:>w$}",
-                    format!("Re {name}_k"),
-                    format!("Im {name}_k")
+                    "  {}  {}",
+                    p(&format!("Re {name}_k")),
+                    p(&format!("Im {name}_k"))
                 );
             }
         }
@@ -161,12 +166,16 @@ impl OrbitReport {
         for r in &self.rows {
             let _ = write!(
                 out,
-                "{:>6}  {:>w$}  {:>w$}  {:>w$}  {:>10}",
-                r.k, r.re, r.im, r.abs, r.abs_re
+                "{:>6}  {}  {}  {}  {:>10}",
+                r.k,
+                p(&r.re),
+                p(&r.im),
+                p(&r.abs),
+                r.abs_re
             );
             if stages {
                 for (_, re, im) in &r.stages {
-                    let _ = write!(out, "  {re:>w$}  {im:>w$}");
+                    let _ = write!(out, "  {}  {}", p(re), p(im));
                 }
             }
             let _ = writeln!(out);
@@ -251,4 +260,13 @@ impl OrbitReport {
         }
         .auto_log()
     }
+}
+
+/// `s` right-aligned in `w` columns. (`format!`'s own width stops at 65 535, and a table of
+/// `--digits 1000000` is wider.)
+fn right(s: &str, w: usize) -> String {
+    let n = s.chars().count();
+    let mut out = " ".repeat(w.saturating_sub(n));
+    out.push_str(s);
+    out
 }

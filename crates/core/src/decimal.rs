@@ -308,6 +308,12 @@ impl ComplexDecimal {
         Self::new(self.re.rounded_to(power), self.im.rounded_to(power))
     }
 
+    /// Decimal order of magnitude of the larger part (`|z|` lies within a factor of 15 of
+    /// `10^order`); `None` for zero. Exact for any exponent, unlike [`Self::abs_f64`].
+    pub fn order(&self) -> Option<i64> {
+        self.re.order().max(self.im.order())
+    }
+
     /// Magnitude estimate in `f64` (exact enough for choosing radii and precisions).
     pub fn abs_f64(&self) -> f64 {
         use crate::real::Real;

@@ -294,17 +294,19 @@ pub struct Convergence {
 }
 
 /// Runs the scheme from `z0` in MPFR at a precision that resolves `tol` until the orbit is
-/// within `tol` of a fixed point of `T`, escapes, or `max_iter` steps pass.
+/// within `tol` of a fixed point of `T`, escapes, or `max_iter` steps pass. The fixed points
+/// are certified to at least `digits` significant digits (more where `tol` needs them).
 pub fn converge(
     params: &SchemeParams,
     c: &ComplexDecimal,
     z0: &ComplexDecimal,
     tol: &Decimal,
     max_iter: u64,
+    digits: usize,
 ) -> Result<Convergence, RootError> {
     // Digits below tol's order, plus margin, and at least 20.
     let tol_digits = (-tol.order().unwrap_or(0)).max(0) as usize;
-    let digits = tol_digits + 20;
+    let digits = (tol_digits + 20).max(digits);
     let fixed = fixed_points(params, c, digits)?;
     let bits = bits_for_digits(digits as u32) + 32;
     let cm = c_at(c, bits);
@@ -425,7 +427,15 @@ mod tests {
     #[test]
     fn convergence_count_and_ratio() {
         let p = ishikawa(2, "0.5", "0.5");
-        let r = converge(&p, &cd("-0.5"), &cd("0"), &"1e-12".parse().unwrap(), 10_000).unwrap();
+        let r = converge(
+            &p,
+            &cd("-0.5"),
+            &cd("0"),
+            &"1e-12".parse().unwrap(),
+            10_000,
+            20,
+        )
+        .unwrap();
         let ConvergenceOutcome::Converged {
             iterations,
             index,
@@ -442,7 +452,15 @@ mod tests {
             ratio.im.to_f64() - mu.mu.im.to_f64(),
         );
         assert!(dr.hypot(di) < 1e-6, "ratio vs μ: {dr} {di}");
-        let esc = converge(&p, &cd("1"), &cd("0"), &"1e-12".parse().unwrap(), 10_000).unwrap();
+        let esc = converge(
+            &p,
+            &cd("1"),
+            &cd("0"),
+            &"1e-12".parse().unwrap(),
+            10_000,
+            20,
+        )
+        .unwrap();
         assert!(matches!(esc.outcome, ConvergenceOutcome::Escaped { .. }));
     }
 

@@ -140,6 +140,75 @@ impl Default for Colouring {
     }
 }
 
+/// The share of a list of whole numbers that are `≤ i`, for any `i`.
+///
+/// A table indexed by `i` is the fast form, but its length is the largest value (up to
+/// `max_iter`, 2^32 − 2), so past [`Cdf::DENSE_MAX`] the distinct values are kept sorted with
+/// their cumulative counts instead. Both forms divide the same integer counts, so they give
+/// the same `f64` for every `i`.
+enum Cdf {
+    /// `share[i]` for `i ≤ largest`; 1 beyond.
+    Dense(Vec<f64>),
+    /// Distinct values ascending, each with the count of values `≤` it, and the total.
+    Sparse(Vec<(usize, u64)>, u64),
+}
+
+impl Cdf {
+    /// Largest value held in the table form.
+    const DENSE_MAX: usize = 1 << 22;
+
+    fn new(values: impl Iterator<Item = usize> + Clone) -> Cdf {
+        let largest = values.clone().max().unwrap_or(0);
+        if largest <= Self::DENSE_MAX {
+            Self::dense(values, largest)
+        } else {
+            Self::sparse(values)
+        }
+    }
+
+    fn dense(values: impl Iterator<Item = usize>, largest: usize) -> Cdf {
+        let mut hist = vec![0u64; largest + 1];
+        let mut total = 0u64;
+        for v in values {
+            hist[v] += 1;
+            total += 1;
+        }
+        let mut acc = 0u64;
+        let share = hist
+            .iter()
+            .map(|h| {
+                acc += h;
+                acc as f64 / total.max(1) as f64
+            })
+            .collect();
+        Cdf::Dense(share)
+    }
+
+    fn sparse(values: impl Iterator<Item = usize>) -> Cdf {
+        let mut sorted: Vec<usize> = values.collect();
+        sorted.sort_unstable();
+        let mut runs: Vec<(usize, u64)> = Vec::new();
+        for (i, &v) in sorted.iter().enumerate() {
+            match runs.last_mut() {
+                Some(last) if last.0 == v => last.1 = i as u64 + 1,
+                _ => runs.push((v, i as u64 + 1)),
+            }
+        }
+        Cdf::Sparse(runs, sorted.len() as u64)
+    }
+
+    fn at(&self, i: usize) -> f64 {
+        match self {
+            Cdf::Dense(share) => share.get(i).or(share.last()).copied().unwrap_or(0.0),
+            Cdf::Sparse(runs, total) => {
+                let k = runs.partition_point(|&(v, _)| v <= i);
+                let below = if k == 0 { 0 } else { runs[k - 1].1 };
+                below as f64 / (*total).max(1) as f64
+            }
+        }
+    }
+}
+
 /// The image of `counts` under `col`.
 pub fn colourize(counts: &Counts, col: &Colouring) -> RgbImage {
     // (Per pixel in parallel: serial colouring is a noticeable share of a fast render.)
@@ -169,25 +238,14 @@ pub fn colourize(counts: &Counts, col: &Colouring) -> RgbImage {
         Scale::Histogram => {
             // Cumulative share of escaped pixels with count ≤ k, interpolated in ν.
             let top = counts.max_iter as usize;
-            let mut hist = vec![0u64; top + 2];
-            let mut total = 0u64;
-            for v in nu.iter().flatten() {
-                hist[(v.max(0.0) as usize).min(top)] += 1;
-                total += 1;
-            }
-            let mut cdf = Vec::with_capacity(hist.len());
-            let mut acc = 0u64;
-            for h in &hist {
-                acc += h;
-                cdf.push(acc as f64 / total.max(1) as f64);
-            }
+            let cdf = Cdf::new(nu.iter().flatten().map(|v| (v.max(0.0) as usize).min(top)));
             Box::new(move |v| {
                 let v = v.max(0.0);
                 let i = (v as usize).min(top);
                 let f = v - i as f64;
-                let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+                let lo = if i == 0 { 0.0 } else { cdf.at(i - 1) };
                 // 0.999 keeps the last colour from wrapping to the first.
-                (lo + (cdf[i] - lo) * f.clamp(0.0, 1.0)) * 0.999
+                (lo + (cdf.at(i) - lo) * f.clamp(0.0, 1.0)) * 0.999
             })
         }
     };
@@ -212,6 +270,45 @@ mod tests {
             let (a, b) = (p.at(0.3), p.at(0.3001));
             assert!(a.iter().zip(b).all(|(x, y)| x.abs_diff(y) <= 2));
         }
+    }
+
+    #[test]
+    fn both_forms_of_the_histogram_give_the_same_shares() {
+        let mut x = 12345u64;
+        let values: Vec<usize> = (0..5000)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((x >> 33) % 700) as usize
+            })
+            .collect();
+        let dense = Cdf::dense(values.iter().copied(), 699);
+        let sparse = Cdf::sparse(values.iter().copied());
+        for i in 0..800 {
+            assert_eq!(dense.at(i).to_bits(), sparse.at(i).to_bits(), "{i}");
+        }
+        let none = (
+            Cdf::dense(std::iter::empty(), 0),
+            Cdf::sparse(std::iter::empty()),
+        );
+        assert_eq!((none.0.at(3), none.1.at(3)), (0.0, 0.0));
+    }
+
+    #[test]
+    fn a_huge_max_iter_is_coloured_without_a_table_of_that_size() {
+        let top = u32::MAX - 1;
+        let counts = Counts {
+            width: 3,
+            height: 1,
+            counts: vec![1, top - 5, top],
+            smooth: vec![1.5, (top - 5) as f32, f32::NAN],
+            iterations: 0,
+            max_iter: top,
+        };
+        let img = colourize(&counts, &Colouring::default());
+        assert_eq!(img.get_pixel(2, 0).0, [0, 0, 0]);
+        assert_ne!(img.get_pixel(0, 0).0, img.get_pixel(1, 0).0);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! strongly on the parameters (for n = 2, α = β = ½ the Mandelbrot set reaches c ≈ −7).
 
 use crate::renderer::{RenderError, RenderOptions, Renderer};
-use crate::view::{Plane, RenderSpec, View};
+use crate::view::{Plane, RenderSpec, View, ViewError};
 use crate::{Counts, Engine};
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::escape::{escape_radius, escape_radius_without_c};
@@ -21,6 +21,9 @@ pub fn auto_frame(
     height: u32,
     limit: u64,
 ) -> Result<View, RenderError> {
+    // Within the range every value below is a finite f64 (the window is at most a few
+    // hundred escape radii, and those are below 1e150).
+    spec.check_range()?;
     let f = |d| f64::from_decimal(d, &());
     let render = |spec: &RenderSpec| -> Result<Counts, RenderError> {
         let opts = RenderOptions {
@@ -42,13 +45,22 @@ pub fn auto_frame(
             z0.is_zero() && spec.params.n % 2 == 1,
         ),
     };
-    let dec = |v: f64| Decimal::from_f64(v).expect("finite");
+    let dec = |v: f64| {
+        Decimal::from_f64(v).ok_or_else(|| {
+            RenderError::View(ViewError::Invalid {
+                name: "view",
+                value: v.to_string(),
+                allowed: "automatic framing found no finite window: give --center and --radius"
+                    .into(),
+            })
+        })
+    };
     for _ in 0..8 {
         let mut pre = spec.clone();
         pre.max_iter = spec.max_iter.min(PRE_ITER);
         pre.view = View {
             center: ComplexDecimal::zero(),
-            radius: dec(half),
+            radius: dec(half)?,
             width: PRE,
             height: PRE,
         };
@@ -88,7 +100,7 @@ pub fn auto_frame(
             let line = RenderSpec {
                 view: View {
                     center: ComplexDecimal::zero(),
-                    radius: dec(half / f64::from(LINE)),
+                    radius: dec(half / f64::from(LINE))?,
                     width: LINE,
                     height: 1,
                 },
@@ -117,8 +129,8 @@ pub fn auto_frame(
         let q = 10f64.powf((radius / 1000.0).log10().floor());
         let round = |v: f64| (v / q).round() * q;
         let view = View {
-            center: ComplexDecimal::new(dec(round(cr)), dec(round(ci))),
-            radius: dec(round(radius).max(q)),
+            center: ComplexDecimal::new(dec(round(cr))?, dec(round(ci))?),
+            radius: dec(round(radius).max(q))?,
             width,
             height,
         };
@@ -127,7 +139,7 @@ pub fn auto_frame(
     // Nothing found (everything escapes at this depth): show the search window.
     Ok(View {
         center: ComplexDecimal::zero(),
-        radius: dec(half),
+        radius: dec(half)?,
         width,
         height,
     })

@@ -171,6 +171,7 @@ impl Renderer {
         cancel: Option<&AtomicBool>,
     ) -> Result<Renderer, RenderError> {
         let start = std::time::Instant::now();
+        spec.check_range()?;
         let engine = opts.engine.resolve(spec);
         let inner = if engine == Engine::F64 {
             if opts.unresolved_f64 {

@@ -51,6 +51,12 @@ pub enum ViewError {
         allowed: String,
     },
     #[error(
+        "the escape radius of these parameters is {r0}, above 1e{MAX_ORDER}, the largest the \
+         renderers take: it grows as the weights shrink ((2/alpha)^(1/(n-1)) for Mann) and as \
+         |s| grows; raise the smallest weight or n, or lower |s|"
+    )]
+    EscapeRadius { r0: String },
+    #[error(
         "a {width}x{height} image needs about {need_mib} MiB, more than the limit of {limit_mib} \
          MiB: lower --width/--height"
     )]
@@ -245,6 +251,115 @@ pub struct RenderSpec {
     pub max_iter: u32,
     /// Escape radius; only a value above the proven radius takes effect.
     pub bailout: Option<Decimal>,
+}
+
+/// Largest magnitude, as a power of ten, of the view's points. The engines square such values
+/// in `f64` (the deep engines too, for the escape test and the tables), and `(1e150)²` is far
+/// inside f64's range, while past about 1.3e154 the square is infinite and escape can no longer
+/// be told from no escape.
+pub const MAX_VIEW_ORDER: i64 = 150;
+
+/// Largest magnitude, as a power of ten, of the parameters that set the escape radius: `c`,
+/// `t`, `z0`, the bailout and `R₀` itself. Below [`MAX_VIEW_ORDER`], so that automatic framing,
+/// whose window is a few hundred escape radii at most, stays a view the renderers take.
+pub const MAX_ORDER: i64 = 145;
+
+/// Smallest magnitude (a power of ten) of a weight and of `|s|`, and the negated largest of
+/// `|s|`: every engine holds them as `f64` numbers, which are normal down to 2.2e-308.
+pub const MIN_WEIGHT_ORDER: i64 = -300;
+
+impl RenderSpec {
+    /// Refuses, naming the parameter and the range that works, values past what the engines
+    /// compute in. They are exact decimals, so only their orders are compared: nothing here
+    /// converts a value that might not fit.
+    pub fn check_range(&self) -> Result<(), ViewError> {
+        let p = &self.params;
+        let (a, b, g) = p.kind.uses();
+        for (name, used, w) in [
+            ("alpha", a, &p.alpha),
+            ("beta", b, &p.beta),
+            ("gamma", g, &p.gamma),
+        ] {
+            if used && w.order().is_some_and(|o| o < MIN_WEIGHT_ORDER) {
+                return Err(invalid(
+                    name,
+                    w,
+                    &format!("renders take 1e{MIN_WEIGHT_ORDER} <= {name} <= 1"),
+                ));
+            }
+        }
+        let too_large = |name: &'static str, v: &dyn std::fmt::Display, o: Option<i64>| {
+            if o.is_some_and(|o| o >= MAX_ORDER) {
+                let abs = if name == "bailout" {
+                    name.to_string()
+                } else {
+                    format!("|{name}|")
+                };
+                Err(invalid(
+                    name,
+                    v,
+                    &format!("renders take {abs} < 1e{MAX_ORDER}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        if p.kind == jungck_core::SchemeKind::JungckIshikawa && !p.s_is_identity() {
+            if p.s
+                .order()
+                .is_some_and(|o| !(MIN_WEIGHT_ORDER..-MIN_WEIGHT_ORDER).contains(&o))
+            {
+                return Err(invalid(
+                    "jungck_s",
+                    &p.s,
+                    &format!(
+                        "renders take 1e{MIN_WEIGHT_ORDER} <= |s| < 1e{}",
+                        -MIN_WEIGHT_ORDER
+                    ),
+                ));
+            }
+            too_large("jungck_t", &p.t, p.t.order())?;
+        }
+        match &self.plane {
+            Plane::Julia { c } => too_large("c", c, c.order())?,
+            Plane::Mandelbrot { z0 } => too_large("z0", z0, z0.order())?,
+        }
+        if let Some(bailout) = &self.bailout {
+            too_large("bailout", bailout, bailout.order())?;
+        }
+        let v = &self.view;
+        // The farthest pixel is about radius · max(1, width/height) from the centre.
+        let aspect = (f64::from(v.width) / f64::from(v.height.max(1)))
+            .max(1.0)
+            .log10()
+            .ceil() as i64;
+        let far = format!(
+            "renders take views within 1e{MAX_VIEW_ORDER} of 0: |center| < 1e{MAX_VIEW_ORDER} and \
+             radius * max(1, width/height) < 1e{MAX_VIEW_ORDER}"
+        );
+        if v.center.order().is_some_and(|o| o >= MAX_VIEW_ORDER) {
+            return Err(invalid("center", &v.center, &far));
+        }
+        if v.radius
+            .order()
+            .is_some_and(|o| o + aspect >= MAX_VIEW_ORDER)
+        {
+            return Err(invalid("radius", &v.radius, &far));
+        }
+        let r0 = jungck_core::escape::escape_radius_without_c(p);
+        // (NaN, from weights whose bound overflows, is refused too.)
+        let within = r0.is_finite() && r0 < 10f64.powi(MAX_ORDER as i32);
+        if !within {
+            return Err(ViewError::EscapeRadius {
+                r0: if r0.is_finite() {
+                    format!("{r0:.3e}")
+                } else {
+                    "beyond f64's range".into()
+                },
+            });
+        }
+        Ok(())
+    }
 }
 
 /// Memory a render may use by default: half the machine's RAM (4 GiB if unknown).
