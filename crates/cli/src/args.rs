@@ -23,6 +23,26 @@ impl From<ParamError> for UsageError {
     }
 }
 
+/// A clap error as one line: what was wrong and what is allowed (the usage hint clap appends
+/// is available through --help). A first line that ends in ':' lists its subject on the
+/// indented lines below ("required arguments were not provided:"); those join it.
+pub fn clap_message(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut lines = text.lines();
+    let mut first = lines
+        .next()
+        .unwrap_or("error: invalid arguments")
+        .to_string();
+    if first.ends_with(':') {
+        let items: Vec<&str> = lines
+            .take_while(|l| l.starts_with(' '))
+            .map(str::trim)
+            .collect();
+        first = format!("{first} {}", items.join(", "));
+    }
+    first
+}
+
 /// Largest number of iterations of one orbit.
 pub const MAX_ITERATIONS: u64 = 100_000_000;
 /// Largest `--digits`.

@@ -9,6 +9,7 @@ mod paper_cmd;
 mod points_cmd;
 mod render_cmd;
 mod report;
+mod serve;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
@@ -48,6 +49,9 @@ enum Command {
     /// Measure on this machine what a scheme step costs in each number type and what each
     /// render engine delivers, and how far each can be trusted against MPFR.
     Bench(Box<bench_cmd::BenchArgs>),
+    /// Explore the sets in a browser: a local server with the explorer page and an HTTP API
+    /// that renders exactly what the CLI renders.
+    Serve(serve::ServeArgs),
 }
 
 fn main() -> ExitCode {
@@ -71,24 +75,7 @@ fn main() -> ExitCode {
                     ExitCode::SUCCESS
                 };
             }
-            // One line: what was wrong and what is allowed. The usage hint clap appends is
-            // available through --help.
-            // A first line that ends in ':' lists its subject on the indented lines below
-            // ("required arguments were not provided:"); those join it.
-            let text = e.render().to_string();
-            let mut lines = text.lines();
-            let mut first = lines
-                .next()
-                .unwrap_or("error: invalid arguments")
-                .to_string();
-            if first.ends_with(':') {
-                let items: Vec<&str> = lines
-                    .take_while(|l| l.starts_with(' '))
-                    .map(str::trim)
-                    .collect();
-                first = format!("{first} {}", items.join(", "));
-            }
-            eprintln!("{first}");
+            eprintln!("{}", args::clap_message(&e));
             return ExitCode::from(2);
         }
     };
@@ -103,6 +90,7 @@ fn main() -> ExitCode {
         Command::Cycle(a) => points_cmd::cycle(a),
         Command::Nucleus(a) => points_cmd::nucleus(a),
         Command::Bench(a) => bench_cmd::run(a),
+        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

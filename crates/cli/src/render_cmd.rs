@@ -905,6 +905,47 @@ fn shown(p: &Path) -> String {
     }
 }
 
+/// The job and run options of `jungck <plane> --key=value …`, parsed by the command line's own
+/// parser (its defaults, ranges and wording) and framed as the command frames them: a server
+/// request is this invocation, so it renders the CLI's numbers. `plane` is `mandelbrot` or
+/// `julia`; the options must be render options (no outputs, no parameter files).
+pub fn job_from_options(
+    plane: &str,
+    options: &[(String, String)],
+) -> Result<(Job, RunArgs), UsageError> {
+    use clap::{Args as _, FromArgMatches as _};
+    let argv =
+        std::iter::once(plane.to_string()).chain(options.iter().map(|(k, v)| format!("--{k}={v}")));
+    let usage = |e: clap::Error| UsageError(crate::args::clap_message(&e));
+    let anyhow_usage = |e: anyhow::Error| match e.downcast::<UsageError>() {
+        Ok(u) => u,
+        Err(e) => UsageError(format!("{e:#}")),
+    };
+    let (image, plane) = match plane {
+        "mandelbrot" => {
+            let m = MandelbrotArgs::augment_args(clap::Command::new("mandelbrot"))
+                .try_get_matches_from(argv)
+                .map_err(usage)?;
+            let a = MandelbrotArgs::from_arg_matches(&m).map_err(usage)?;
+            (a.image, Plane::Mandelbrot { z0: a.z0 })
+        }
+        "julia" => {
+            let m = JuliaArgs::augment_args(clap::Command::new("julia"))
+                .try_get_matches_from(argv)
+                .map_err(usage)?;
+            let a = JuliaArgs::from_arg_matches(&m).map_err(usage)?;
+            (a.image, Plane::Julia { c: a.c })
+        }
+        other => {
+            return Err(UsageError(format!(
+                "invalid plane {other:?}: must be mandelbrot or julia"
+            )));
+        }
+    };
+    let job = job_from(&image, plane).map_err(anyhow_usage)?;
+    Ok((job, image.run))
+}
+
 /// `given`: the ids of the options typed on the command line (to check against --params).
 pub fn mandelbrot(a: &MandelbrotArgs, given: &[&str]) -> Result<()> {
     let job = plane_job(&a.image, Plane::Mandelbrot { z0: a.z0.clone() }, given)?;

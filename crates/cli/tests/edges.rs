@@ -232,9 +232,22 @@ fn cases(d: &Path) -> Vec<Case> {
                 .iter()
                 .map(|s| s.to_string())
                 .chain(drawn((k * 100 + j) as u64, 8));
+            // The option replaces the base's own value (clap refuses an option given twice).
+            let flag = format!("--{opt}");
+            let mut kept = Vec::new();
+            let mut skip = false;
+            for a in &base {
+                if skip {
+                    skip = false;
+                } else if *a == flag {
+                    skip = true;
+                } else {
+                    kept.push(a.clone());
+                }
+            }
             for value in values {
-                let mut args = base.clone();
-                args.push(format!("--{opt}={value}"));
+                let mut args = kept.clone();
+                args.push(format!("{flag}={value}"));
                 out_cases.push(Case { args, job });
             }
         }

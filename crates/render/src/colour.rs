@@ -34,7 +34,9 @@ impl Palette {
         }
     }
 
-    fn stops(self) -> &'static [[u8; 3]] {
+    /// The colours the palette blends between, evenly spaced over one cycle (the first
+    /// repeated at the end); the explorer page colours with these same stops.
+    pub fn stops(self) -> &'static [[u8; 3]] {
         match self {
             Palette::Classic => &[
                 [0, 7, 100],

@@ -1,0 +1,548 @@
+//! `jungck serve` over real sockets: the HTTP API renders the CLI's bytes at every depth, the
+//! `Host` and `Origin` checks, every limit, malformed bodies and frames (the server stays up),
+//! and the live stream: passes coarse to fine whose last one equals the API's counts, and a
+//! newer view that cancels an older one.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// A server on a free port, stopped when dropped.
+struct Server {
+    child: Child,
+    addr: String,
+}
+
+impl Server {
+    fn start(extra: &[&str]) -> Server {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_jungck"))
+            .args(["serve", "--port", "0"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let addr = line
+            .trim()
+            .strip_prefix("jungck serve: http://")
+            .and_then(|s| s.strip_suffix('/'))
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_string();
+        Server { child, addr }
+    }
+
+    /// One HTTP/1.1 request; the status, the headers (lower-case names) and the body.
+    fn request(&self, method: &str, path: &str, headers: &[(&str, &str)], body: &[u8]) -> Reply {
+        let mut s = TcpStream::connect(&self.addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(120))).unwrap();
+        let mut head = format!(
+            "{method} {path} HTTP/1.1\r\nConnection: close\r\nContent-Length: {}\r\n",
+            body.len()
+        );
+        if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("host")) {
+            head.push_str(&format!("Host: {}\r\n", self.addr));
+        }
+        for (k, v) in headers {
+            head.push_str(&format!("{k}: {v}\r\n"));
+        }
+        head.push_str("\r\n");
+        s.write_all(head.as_bytes()).unwrap();
+        s.write_all(body).unwrap();
+        let mut raw = Vec::new();
+        s.read_to_end(&mut raw).unwrap();
+        parse_reply(&raw)
+    }
+
+    fn post(&self, path: &str, body: &str) -> Reply {
+        self.request(
+            "POST",
+            path,
+            &[("Content-Type", "application/json")],
+            body.as_bytes(),
+        )
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+struct Reply {
+    status: u16,
+    headers: Vec<(String, String)>,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn text(&self) -> String {
+        String::from_utf8_lossy(&self.body).into_owned()
+    }
+
+    fn error(&self) -> String {
+        let v: serde_json::Value = serde_json::from_slice(&self.body)
+            .unwrap_or_else(|_| panic!("not JSON: {}", self.text()));
+        v["error"].as_str().expect("an error message").to_string()
+    }
+}
+
+fn parse_reply(raw: &[u8]) -> Reply {
+    let end = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .expect("a header");
+    let head = String::from_utf8_lossy(&raw[..end]).into_owned();
+    let mut lines = head.lines();
+    let status = lines
+        .next()
+        .unwrap()
+        .split(' ')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let headers: Vec<(String, String)> = lines
+        .filter_map(|l| l.split_once(':'))
+        .map(|(k, v)| (k.trim().to_ascii_lowercase(), v.trim().to_string()))
+        .collect();
+    let mut body = raw[end + 4..].to_vec();
+    if headers
+        .iter()
+        .any(|(k, v)| k == "transfer-encoding" && v.contains("chunked"))
+    {
+        body = dechunk(&body);
+    }
+    Reply {
+        status,
+        headers,
+        body,
+    }
+}
+
+fn dechunk(mut b: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    loop {
+        let nl = b.windows(2).position(|w| w == b"\r\n").unwrap();
+        let n = usize::from_str_radix(std::str::from_utf8(&b[..nl]).unwrap().trim(), 16).unwrap();
+        if n == 0 {
+            return out;
+        }
+        out.extend_from_slice(&b[nl + 2..nl + 2 + n]);
+        b = &b[nl + 4 + n..];
+    }
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("jungck-serve-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A benchmark view (`benches/locations`) at `w`×`h` as API options.
+fn location(name: &str, w: u32, h: u32) -> serde_json::Value {
+    let file =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../benches/locations/{name}.toml"));
+    let t: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
+    let s = |k: &str| t[k].as_str().unwrap().to_string();
+    let (re, im) = (s("real"), s("imag"));
+    let sign = if im.starts_with('-') { "" } else { "+" };
+    let zoom = s("zoom").to_ascii_lowercase();
+    let (m, e) = zoom.split_once('e').unwrap();
+    let radius = format!(
+        "{}e-{}",
+        2.0 / m.parse::<f64>().unwrap(),
+        e.parse::<i64>().unwrap()
+    );
+    serde_json::json!({
+        "plane": "mandelbrot",
+        "scheme": "picard",
+        "alpha": "1",
+        "beta": "1",
+        "center": format!("{re}{sign}{im}i"),
+        "radius": radius,
+        "width": w,
+        "height": h,
+        "max_iter": t["iterations"].as_integer().unwrap(),
+    })
+}
+
+/// The CLI invocation of the same options (`--key=value`, `_` as `-`).
+fn cli_args(v: &serde_json::Value) -> Vec<String> {
+    let o = v.as_object().unwrap();
+    let mut a = vec![o["plane"].as_str().unwrap().to_string()];
+    for (k, v) in o {
+        if k == "plane" {
+            continue;
+        }
+        let v = match v {
+            serde_json::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        a.push(format!("--{}={v}", k.replace('_', "-")));
+    }
+    a
+}
+
+fn cli(args: &[String]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_api_renders_the_cli_bytes_at_every_depth() {
+    let server = Server::start(&[]);
+    let d = scratch("api");
+    let julia = serde_json::json!({
+        "plane": "julia", "alpha": "0.6", "beta": "0.3", "c": "-0.4+0.6i",
+        "center": "1.3759538517090117308971413179662387689-0.34248379570988948275028282952450481483i",
+        "radius": "1e-30", "width": 64, "height": 36, "max_iter": 4000,
+    });
+    let framed = serde_json::json!({"plane": "mandelbrot", "n": 3, "width": 48, "height": 32, "max_iter": 200});
+    for (name, v) in [
+        ("shallow", location("shallow", 64, 36)),
+        ("1e50", location("1e50", 64, 36)),
+        ("4e533", location("4e533", 64, 36)),
+        ("julia", julia),
+        ("framed", framed),
+    ] {
+        let npy = d.join(format!("{name}.npy"));
+        let png = d.join(format!("{name}.png"));
+        let mut args = cli_args(&v);
+        args.extend([
+            "-q".to_string(),
+            format!("--counts={}", npy.display()),
+            format!("--out={}", png.display()),
+        ]);
+        let o = cli(&args);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let r = server.post("/api/render", &v.to_string());
+        assert_eq!(r.status, 200, "{name}: {}", r.text());
+        assert_eq!(r.body, std::fs::read(&npy).unwrap(), "{name}: the counts");
+        let r = server.post("/api/render.png", &v.to_string());
+        assert_eq!(r.status, 200, "{name}: {}", r.text());
+        assert_eq!(r.body, std::fs::read(&png).unwrap(), "{name}: the PNG");
+    }
+    // The PNG carries its parameters: rerender makes the same bytes.
+    let saved = d.join("saved.png");
+    let v = location("1e50", 32, 18);
+    std::fs::write(&saved, server.post("/api/render.png", &v.to_string()).body).unwrap();
+    let again = d.join("again.png");
+    let o = cli(&[
+        "rerender".into(),
+        saved.display().to_string(),
+        "-q".into(),
+        format!("--out={}", again.display()),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        std::fs::read(&saved).unwrap()
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn other_hosts_and_origins_are_refused() {
+    let server = Server::start(&[]);
+    let body = br#"{"plane": "mandelbrot", "center": "0", "radius": "2", "width": 8, "height": 8}"#;
+    let own = format!("http://{}", server.addr);
+    let port = server.addr.rsplit(':').next().unwrap().to_string();
+    let localhost = format!("localhost:{port}");
+    let cases: Vec<(Vec<(&str, &str)>, u16)> = vec![
+        (vec![], 200),
+        (vec![("Origin", own.as_str())], 200),
+        (vec![("Host", localhost.as_str())], 200),
+        (vec![("Origin", "http://evil.example")], 403),
+        (vec![("Origin", "null")], 403),
+        (vec![("Host", "evil.example")], 421),
+        (
+            vec![
+                ("Host", "evil.example:80"),
+                ("Origin", "http://evil.example:80"),
+            ],
+            421,
+        ),
+    ];
+    for (headers, want) in cases {
+        let r = server.request("POST", "/api/render", &headers, body);
+        assert_eq!(r.status, want, "{headers:?}: {}", r.text());
+        if want != 200 {
+            assert!(!r.error().is_empty());
+        }
+        let r = server.request("GET", "/", &headers, b"");
+        assert_eq!(r.status, want, "page, {headers:?}");
+    }
+}
+
+#[test]
+fn every_limit_is_checked_before_work_and_named() {
+    let server = Server::start(&["--max-renders", "1"]);
+    let cases = [
+        (
+            r#"{"plane": "mandelbrot", "width": 5000, "height": 5000}"#,
+            "pixels",
+        ),
+        (
+            r#"{"plane": "mandelbrot", "max_iter": 20000000}"#,
+            "max_iter",
+        ),
+        (
+            r#"{"plane": "mandelbrot", "precision": 100000}"#,
+            "precision",
+        ),
+        (
+            r#"{"plane": "mandelbrot", "center": "-1.5", "radius": "1e-30000"}"#,
+            "precision",
+        ),
+        (r#"{"plane": "mandelbrot", "width": 0}"#, "from 1 to"),
+        (r#"{"plane": "julia", "c": "1e400"}"#, "invalid c"),
+        (
+            r#"{"plane": "mandelbrot", "out": "x.png"}"#,
+            "unknown option",
+        ),
+        (
+            r#"{"plane": "mandelbrot", "n": [2]}"#,
+            "expected a string or a number",
+        ),
+        (r#"{"width": 8}"#, "lacks \"plane\""),
+        (r#"{"plane": "torus"}"#, "mandelbrot or julia"),
+        (r#"[1, 2]"#, "JSON object"),
+        ("{", "not valid JSON"),
+    ];
+    for (body, words) in cases {
+        let r = server.post("/api/render", body);
+        assert_eq!(r.status, 400, "{body}: {}", r.text());
+        assert!(r.error().contains(words), "{body}: {}", r.error());
+    }
+    let big = format!(
+        r#"{{"plane": "mandelbrot", "scheme": "{}"}}"#,
+        "x".repeat(100_000)
+    );
+    assert_eq!(server.post("/api/render", &big).status, 413);
+    // One render at a time: a second request while one runs is refused with 429.
+    let slow = r#"{"plane": "mandelbrot", "engine": "mpfr", "center": "-0.75", "radius": "1.5", "width": 400, "height": 300, "max_iter": 3000}"#;
+    let addr = server.addr.clone();
+    let first = std::thread::spawn(move || {
+        let mut s = TcpStream::connect(&addr).unwrap();
+        let req = format!(
+            "POST /api/render HTTP/1.1\r\nHost: {addr}\r\nContent-Length: {}\r\n\r\n{slow}",
+            slow.len()
+        );
+        s.write_all(req.as_bytes()).unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        // Going away cancels the render.
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let r = server.post("/api/render", slow);
+    first.join().unwrap();
+    assert_eq!(r.status, 429, "{}", r.text());
+    assert!(r.error().contains("--max-renders"), "{}", r.error());
+    assert!(r.headers.iter().any(|(k, _)| k == "retry-after"));
+    // The abandoned render stopped: the slot is free again soon.
+    let start = Instant::now();
+    loop {
+        let r = server.post(
+            "/api/render",
+            r#"{"plane": "mandelbrot", "center": "0", "radius": "2", "width": 8, "height": 8}"#,
+        );
+        if r.status == 200 {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "the abandoned render still runs"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn malformed_bodies_and_frames_never_bring_the_server_down() {
+    let server = Server::start(&[]);
+    let mut x = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let atoms = [
+        "null",
+        "true",
+        "1e999",
+        "-1",
+        "\"\"",
+        "\"1e400\"",
+        "[]",
+        "{}",
+        "\"julia\"",
+        "0.5",
+        "\"-0.75+0.1i\"",
+        "4294967296",
+        "\"\\u0000\"",
+        "\"mandelbrot\"",
+    ];
+    let keys = [
+        "plane", "width", "height", "max_iter", "center", "radius", "c", "n", "alpha", "engine",
+        "x",
+    ];
+    for i in 0..200 {
+        let body: Vec<u8> = if i % 4 == 0 {
+            (0..(next() % 200)).map(|_| next() as u8).collect()
+        } else {
+            let fields: Vec<String> = (0..(next() % 6))
+                .map(|_| {
+                    format!(
+                        "\"{}\": {}",
+                        keys[(next() % keys.len() as u64) as usize],
+                        atoms[(next() % atoms.len() as u64) as usize]
+                    )
+                })
+                .collect();
+            format!("{{{}}}", fields.join(", ")).into_bytes()
+        };
+        let body = if i % 2 == 0 {
+            // Small images, so the bodies that happen to be valid render at once.
+            let mut v: serde_json::Value =
+                serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null);
+            if let Some(o) = v.as_object_mut() {
+                o.insert("width".into(), 8.into());
+                o.insert("height".into(), 8.into());
+                o.insert("max_iter".into(), 50.into());
+            }
+            if v.is_null() {
+                body
+            } else {
+                v.to_string().into_bytes()
+            }
+        } else {
+            body
+        };
+        let r = server.request("POST", "/api/render", &[], &body);
+        assert!(
+            r.status == 200 || (400..500).contains(&r.status),
+            "{}: {} {}",
+            String::from_utf8_lossy(&body),
+            r.status,
+            r.text()
+        );
+    }
+    // Garbage on the stream: an error message each, and the connection still serves a view.
+    let (mut ws, _) = tungstenite::connect(format!("ws://{}/ws", server.addr)).unwrap();
+    for bad in [
+        tungstenite::Message::Binary(vec![1, 2, 3].into()),
+        tungstenite::Message::Text("not json".into()),
+        tungstenite::Message::Text(r#"{"seq": 1}"#.into()),
+        tungstenite::Message::Text(r#"{"seq": 2, "view": {"plane": "julia", "width": -3}}"#.into()),
+    ] {
+        ws.send(bad).unwrap();
+        let reply = ws.read().unwrap();
+        let v: serde_json::Value = serde_json::from_str(reply.to_text().unwrap()).unwrap();
+        assert_eq!(v["type"], "error", "{v}");
+    }
+    let view = r#"{"seq": 3, "view": {"plane": "mandelbrot", "center": "0", "radius": "2", "width": 8, "height": 8}}"#;
+    ws.send(tungstenite::Message::Text(view.into())).unwrap();
+    let frames = read_until_done(&mut ws, 3);
+    assert!(!frames.is_empty());
+    assert_eq!(server.request("GET", "/api/palettes", &[], b"").status, 200);
+}
+
+/// The binary frames of view `seq` until its "done" (frames of other views are skipped).
+fn read_until_done(
+    ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
+    seq: u32,
+) -> Vec<(u32, u32, u32, Vec<f32>)> {
+    let mut frames = Vec::new();
+    loop {
+        match ws.read().unwrap() {
+            tungstenite::Message::Binary(b) => {
+                let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap());
+                assert_eq!(&b[..4], b"JGK1");
+                if u(4) != seq {
+                    continue;
+                }
+                let values = b[20..]
+                    .chunks_exact(4)
+                    .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                    .collect();
+                frames.push((u(8), u(12), u(16), values));
+            }
+            tungstenite::Message::Text(t) => {
+                let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                if v["seq"] == seq && v["type"] == "done" {
+                    return frames;
+                }
+                assert_ne!(v["type"], "error", "{v}");
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn the_stream_refines_to_the_api_counts_and_a_new_view_cancels_the_old() {
+    let server = Server::start(&["--max-renders", "1"]);
+    let (mut ws, _) = tungstenite::connect(format!("ws://{}/ws", server.addr)).unwrap();
+    let view = location("1e50", 96, 64);
+    let npy = server.post("/api/render", &view.to_string()).body;
+    let req = serde_json::json!({"seq": 1, "view": view});
+    ws.send(tungstenite::Message::Text(req.to_string().into()))
+        .unwrap();
+    let frames = read_until_done(&mut ws, 1);
+    let steps: Vec<u32> = frames.iter().map(|f| f.0).collect();
+    assert_eq!(steps, [8, 4, 2, 1], "coarse to fine");
+    let (_, cols, rows, values) = frames.last().unwrap();
+    assert_eq!((*cols, *rows), (96, 64));
+    // The last pass is the whole image: its values say exactly which pixels escaped, and the
+    // counts of those that did (ν's whole part or the count) agree with the API's NPY.
+    let header = u16::from_le_bytes([npy[8], npy[9]]) as usize + 10;
+    let counts: Vec<u32> = npy[header..]
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    let max_iter = view["max_iter"].as_u64().unwrap() as u32;
+    for (k, v) in counts.iter().zip(values) {
+        assert_eq!(*k == max_iter, v.is_nan(), "count {k}, value {v}");
+        if *k < max_iter {
+            assert!(
+                (v - *k as f32).abs() <= 1.0 + 1e-3 * *k as f32,
+                "count {k}, value {v}"
+            );
+        }
+    }
+    // A slow view (about a minute in direct MPFR), then a quick one: with one render slot,
+    // the quick one can only run once the slow one has stopped.
+    let slow = serde_json::json!({"seq": 2, "view": {
+        "plane": "mandelbrot", "engine": "mpfr", "center": "-0.75", "radius": "1.5",
+        "width": 400, "height": 300, "max_iter": 3000,
+    }});
+    let quick = serde_json::json!({"seq": 3, "view": {"plane": "mandelbrot", "center": "0", "radius": "2", "width": 16, "height": 16}});
+    ws.send(tungstenite::Message::Text(slow.to_string().into()))
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let start = Instant::now();
+    ws.send(tungstenite::Message::Text(quick.to_string().into()))
+        .unwrap();
+    let frames = read_until_done(&mut ws, 3);
+    assert_eq!(frames.last().unwrap().0, 1);
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "the quick view waited {:?} for the slow one",
+        start.elapsed()
+    );
+}

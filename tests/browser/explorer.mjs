@@ -1,0 +1,52 @@
+// The explorer in headless Chromium: open the page, wait for the first full frame, wheel-zoom
+// twice, and check that the URL changed, that the canvas is not blank, that the centre the page
+// shows is the one the server rendered, and that the page raised no error; then save a
+// screenshot. Usage: node explorer.mjs URL SCREENSHOT.png
+import { chromium } from "playwright-core";
+
+const [url, shot] = process.argv.slice(2);
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+  args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    "--disable-quic", "--no-first-run", "--disable-component-update", "--disable-sync"],
+});
+const fail = (why) => { console.error("FAIL: " + why); process.exitCode = 1; };
+try {
+  const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
+  const errors = [];
+  page.on("pageerror", (e) => errors.push(String(e)));
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  const settled = () => page.waitForFunction(() => {
+    const d = document.body.dataset;
+    return d.seq !== undefined && d.done === d.seq;
+  }, null, { timeout: 60000 });
+  // The classical set about its neck at -0.75, zoomed at the centre: the boundary stays in view.
+  await page.goto(url + "#scheme=picard&alpha=1&beta=1&center=-0.75&radius=1.5&max_iter=400");
+  await settled();
+  const before = await page.evaluate(() => location.hash);
+  const box = await page.locator("#canvas").boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  for (let i = 0; i < 2; i++) {
+    await page.mouse.wheel(0, -120);
+    await settled();
+  }
+  const after = await page.evaluate(() => location.hash);
+  if (after === before) fail("the URL did not change: " + after);
+  if (!after.includes("radius=0.375")) fail("two zooms in should halve the radius twice: " + after);
+  const colours = await page.evaluate(() => {
+    const c = document.getElementById("canvas");
+    const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    const seen = new Set();
+    for (let i = 0; i < d.length; i += 4 * 97) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    return seen.size;
+  });
+  if (colours < 8) fail("the canvas looks blank: " + colours + " colours");
+  const shown = await page.locator("#center").inputValue();
+  const served = await page.evaluate(() => document.body.dataset.serverCenter);
+  if (shown !== served) fail("the page shows centre " + shown + ", the server rendered " + served);
+  if (errors.length) fail("page errors: " + errors.join("; "));
+  await page.screenshot({ path: shot });
+  console.log(JSON.stringify({ before, after, colours, centre: shown }));
+} finally {
+  await browser.close();
+}
