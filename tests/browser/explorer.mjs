@@ -44,6 +44,16 @@ try {
   const shown = await page.locator("#center").inputValue();
   const served = await page.evaluate(() => document.body.dataset.serverCenter);
   if (shown !== served) fail("the page shows centre " + shown + ", the server rendered " + served);
+  // The Julia preview follows the cursor over the Mandelbrot plane.
+  await page.mouse.move(box.x + box.width * 0.4, box.y + box.height * 0.3);
+  await page.waitForFunction(() => document.getElementById("jc").textContent.startsWith("c = "), null, { timeout: 30000 });
+  await page.waitForFunction(() => {
+    const c = document.getElementById("jpreview");
+    const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    const seen = new Set();
+    for (let i = 0; i < d.length; i += 4 * 13) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    return seen.size >= 8;
+  }, null, { timeout: 30000 }).catch(() => fail("the Julia preview stayed blank"));
   if (errors.length) fail("page errors: " + errors.join("; "));
   await page.screenshot({ path: shot });
   console.log(JSON.stringify({ before, after, colours, centre: shown }));

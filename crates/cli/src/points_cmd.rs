@@ -403,6 +403,36 @@ pub fn cycle(args: &CycleArgs) -> Result<()> {
     emit(&args.common, text)
 }
 
+/// The nucleus `jungck nucleus --key=value …` finds, with the options parsed by the command's
+/// own parser (defaults, ranges, wording): the explorer's "zoom to the nearest nucleus".
+/// Returns `c` to the requested digits, the cycle multiplier's modulus and its class.
+pub fn nucleus_from_options(
+    options: &[(String, String)],
+) -> Result<(ComplexDecimal, f64, &'static str), UsageError> {
+    use clap::{Args as _, FromArgMatches as _};
+    let argv = std::iter::once("nucleus".to_string())
+        .chain(options.iter().map(|(k, v)| format!("--{k}={v}")));
+    let usage = |e: clap::Error| UsageError(crate::args::clap_message(&e));
+    let m = NucleusArgs::augment_args(clap::Command::new("nucleus"))
+        .try_get_matches_from(argv)
+        .map_err(usage)?;
+    let args = NucleusArgs::from_arg_matches(&m).map_err(usage)?;
+    let p = args.common.scheme.params()?;
+    let digits = args.common.digits as usize;
+    let nu = points::nucleus(&p, &args.z0, args.period, &args.near, digits)
+        .map_err(|e| UsageError(e.to_string()))?;
+    let (re, im) = nu
+        .c
+        .strings(digits)
+        .ok_or_else(|| UsageError(format!("the nucleus is not certified to {digits} digits")))?;
+    let part = |s: &str| crate::args::parse_decimal(s).map_err(UsageError);
+    Ok((
+        ComplexDecimal::new(part(&re)?, part(&im)?),
+        nu.multiplier.abs,
+        nu.multiplier.class.name(),
+    ))
+}
+
 pub fn nucleus(args: &NucleusArgs) -> Result<()> {
     let p = args.common.scheme.params()?;
     check_out(&args.common)?;

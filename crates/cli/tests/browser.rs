@@ -4,9 +4,10 @@
 //! `target/explorer.png`. `.ci/run` installs Chromium and the package; without them the test
 //! says what is missing and passes.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 #[test]
 fn the_explorer_renders_zooms_and_keeps_its_state_in_the_url() {
@@ -31,21 +32,8 @@ fn the_explorer_renders_zooms_and_keeps_its_state_in_the_url() {
         eprintln!("skipped: {why}");
         return;
     }
-    let mut server = Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(["serve", "--port", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(server.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .trim()
-        .strip_prefix("jungck serve: ")
-        .unwrap()
-        .to_string();
+    let server = common::Server::start(&[]);
+    let url = server.url();
     let shot = root.join("target/explorer.png");
     let out = Command::new("node")
         .arg(&script)
@@ -54,8 +42,7 @@ fn the_explorer_renders_zooms_and_keeps_its_state_in_the_url() {
         .env("CHROMIUM", &chromium)
         .output()
         .unwrap();
-    let _ = server.kill();
-    let _ = server.wait();
+    drop(server);
     assert!(
         out.status.success(),
         "{}{}",

@@ -31,8 +31,8 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// A small, fast render with `extra` options.
-fn render(extra: &[&str]) -> Output {
+/// A Julia render of `w`×`h` pixels, quiet, then `extra`.
+fn julia_args<'a>(w: &'a str, h: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut a = vec![
         "julia",
         "--center",
@@ -40,15 +40,20 @@ fn render(extra: &[&str]) -> Output {
         "--radius",
         "1.5",
         "--width",
-        "48",
+        w,
         "--height",
-        "32",
+        h,
         "--max-iter",
         "60",
         "-q",
     ];
     a.extend_from_slice(extra);
-    jungck(&a)
+    a
+}
+
+/// A small, fast render with `extra` options.
+fn render(extra: &[&str]) -> Output {
+    jungck(&julia_args("48", "32", extra))
 }
 
 /// The PNG and counts of the small render, written to plain files.
@@ -275,25 +280,13 @@ fn standard_output_takes_one_output_at_a_time() {
         );
     }
     // A reader that stops early ends the run quietly, as for the text outputs.
+    let c_png = d.join("c.png");
     let mut child = Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args([
-            "julia",
-            "--center",
-            "0",
-            "--radius",
-            "1.5",
-            "--width",
+        .args(julia_args(
             "400",
-            "--height",
             "300",
-            "--max-iter",
-            "60",
-            "-q",
-            "--counts",
-            "-",
-            "--out",
-        ])
-        .arg(d.join("c.png"))
+            &["--counts", "-", "--out", s(&c_png)],
+        ))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -435,24 +428,11 @@ fn a_disk_that_fills_mid_write_keeps_the_old_file_and_no_temporary() {
     let (png, npy) = (place.join("big.png"), place.join("big.npy"));
     fs::write(&png, b"old image").unwrap();
     fs::write(&npy, b"old counts").unwrap();
-    let o = jungck(&[
-        "julia",
-        "--center",
-        "0",
-        "--radius",
-        "1.5",
-        "--width",
+    let o = jungck(&julia_args(
         "400",
-        "--height",
         "300",
-        "--max-iter",
-        "60",
-        "-q",
-        "--out",
-        s(&png),
-        "--counts",
-        s(&npy),
-    ]);
+        &["--out", s(&png), "--counts", s(&npy)],
+    ));
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("no space left"), "{}", stderr(&o));
     assert_eq!(fs::read(&png).unwrap(), b"old image");

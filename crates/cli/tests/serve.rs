@@ -3,40 +3,23 @@
 //! and the live stream: passes coarse to fine whose last one equals the API's counts, and a
 //! newer view that cancels an older one.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::PathBuf;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-/// A server on a free port, stopped when dropped.
-struct Server {
-    child: Child,
-    addr: String,
+mod common;
+
+use common::{Server, location_view as location};
+
+/// HTTP for the tests: raw requests over a socket.
+trait Http {
+    fn request(&self, method: &str, path: &str, headers: &[(&str, &str)], body: &[u8]) -> Reply;
+    fn post(&self, path: &str, body: &str) -> Reply;
 }
 
-impl Server {
-    fn start(extra: &[&str]) -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_jungck"))
-            .args(["serve", "--port", "0"])
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let addr = line
-            .trim()
-            .strip_prefix("jungck serve: http://")
-            .and_then(|s| s.strip_suffix('/'))
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_string();
-        Server { child, addr }
-    }
-
+impl Http for Server {
     /// One HTTP/1.1 request; the status, the headers (lower-case names) and the body.
     fn request(&self, method: &str, path: &str, headers: &[(&str, &str)], body: &[u8]) -> Reply {
         let mut s = TcpStream::connect(&self.addr).unwrap();
@@ -66,13 +49,6 @@ impl Server {
             &[("Content-Type", "application/json")],
             body.as_bytes(),
         )
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
     }
 }
 
@@ -145,34 +121,6 @@ fn scratch(tag: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// A benchmark view (`benches/locations`) at `w`×`h` as API options.
-fn location(name: &str, w: u32, h: u32) -> serde_json::Value {
-    let file =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../benches/locations/{name}.toml"));
-    let t: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
-    let s = |k: &str| t[k].as_str().unwrap().to_string();
-    let (re, im) = (s("real"), s("imag"));
-    let sign = if im.starts_with('-') { "" } else { "+" };
-    let zoom = s("zoom").to_ascii_lowercase();
-    let (m, e) = zoom.split_once('e').unwrap();
-    let radius = format!(
-        "{}e-{}",
-        2.0 / m.parse::<f64>().unwrap(),
-        e.parse::<i64>().unwrap()
-    );
-    serde_json::json!({
-        "plane": "mandelbrot",
-        "scheme": "picard",
-        "alpha": "1",
-        "beta": "1",
-        "center": format!("{re}{sign}{im}i"),
-        "radius": radius,
-        "width": w,
-        "height": h,
-        "max_iter": t["iterations"].as_integer().unwrap(),
-    })
 }
 
 /// The CLI invocation of the same options (`--key=value`, `_` as `-`).
@@ -254,6 +202,66 @@ fn the_api_renders_the_cli_bytes_at_every_depth() {
         std::fs::read(&saved).unwrap()
     );
     std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn the_nucleus_api_finds_what_jungck_nucleus_finds() {
+    let server = Server::start(&[]);
+    let opts = serde_json::json!({
+        "scheme": "picard", "alpha": "1", "beta": "1", "period": 3, "near": "-0.1+0.6i", "digits": 30,
+    });
+    let r = server.post("/api/nucleus", &opts.to_string());
+    assert_eq!(r.status, 200, "{}", r.text());
+    let v: serde_json::Value = serde_json::from_slice(&r.body).unwrap();
+    let c = v["c"].as_str().unwrap();
+    let o = cli(&cli_args_of("nucleus", &opts, &["--format=json"]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cli: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (re, im) = (
+        cli["c"]["re"].as_str().unwrap(),
+        cli["c"]["im"].as_str().unwrap(),
+    );
+    // The same digits: the CLI prints scientific notation, the API positional.
+    let dec = |s: &str| {
+        s.parse::<jungck_core::decimal::Decimal>()
+            .unwrap()
+            .to_string()
+    };
+    let (a, b) = c
+        .trim_end_matches('i')
+        .split_at(c[1..].find(['+', '-']).unwrap() + 1);
+    assert_eq!(
+        (a.to_string(), b.trim_start_matches('+').to_string()),
+        (dec(re), dec(im))
+    );
+    assert!(
+        a.starts_with("-0.12256116687665361997"),
+        "the rabbit's nucleus: {c}"
+    );
+    for (body, words) in [
+        (r#"{"period": 3}"#, "--near"),
+        (
+            r#"{"period": 3, "near": "0", "digits": 5000}"#,
+            "limit of 2000",
+        ),
+        (
+            r#"{"period": 3, "near": "0", "plane": "julia"}"#,
+            "unknown option",
+        ),
+    ] {
+        let r = server.post("/api/nucleus", body);
+        assert_eq!(r.status, 400, "{body}: {}", r.text());
+        assert!(r.error().contains(words), "{body}: {}", r.error());
+    }
+}
+
+/// `jungck <cmd> --key=value …` of a JSON object of options, with `extra`.
+fn cli_args_of(cmd: &str, v: &serde_json::Value, extra: &[&str]) -> Vec<String> {
+    let mut plane = v.clone();
+    plane["plane"] = cmd.into();
+    let mut a = cli_args(&plane);
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
 }
 
 #[test]

@@ -176,6 +176,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/favicon.ico", get(|| async { StatusCode::NO_CONTENT }))
         .route("/api/render", post(render_npy))
         .route("/api/render.png", post(render_png))
+        .route("/api/nucleus", post(nucleus))
         .route("/ws", get(stream::upgrade))
         .layer(DefaultBodyLimit::max(body_limit))
         .layer(middleware::from_fn_with_state(state.clone(), guard))
@@ -292,36 +293,14 @@ const KEYS: [&str; 21] = [
 /// A request body (a JSON object of the CLI's options, numbers as strings or JSON numbers)
 /// parsed and framed as the CLI would, then checked against the limits.
 pub fn parse_request(v: &serde_json::Value, limits: &Limits) -> Result<(Job, RunArgs), UsageError> {
-    let obj = v
-        .as_object()
-        .ok_or_else(|| UsageError("the request must be a JSON object of render options".into()))?;
-    let mut plane = None;
-    let mut options = Vec::new();
-    for (k, v) in obj {
-        if !KEYS.contains(&k.as_str()) {
-            return Err(UsageError(format!(
-                "unknown option {k:?}; the options are {}",
-                KEYS.join(", ")
-            )));
-        }
-        let text = match v {
-            serde_json::Value::String(s) => s.clone(),
-            serde_json::Value::Number(n) => n.to_string(),
-            _ => {
-                return Err(UsageError(format!(
-                    "option {k:?}: expected a string or a number"
-                )));
-            }
-        };
-        if k == "plane" {
-            plane = Some(text);
-        } else {
-            options.push((k.replace('_', "-"), text));
-        }
-    }
-    let plane = plane.ok_or_else(|| {
-        UsageError("the request lacks \"plane\" (\"mandelbrot\" or \"julia\")".into())
-    })?;
+    let mut options = options_of(v, &KEYS)?;
+    let at = options
+        .iter()
+        .position(|(k, _)| k == "plane")
+        .ok_or_else(|| {
+            UsageError("the request lacks \"plane\" (\"mandelbrot\" or \"julia\")".into())
+        })?;
+    let plane = options.remove(at).1;
     // The server's memory limit applies to every render.
     options.push(("max-memory".into(), limits.memory.to_string()));
     let (job, run) = job_from_options(&plane, &options)?;
@@ -432,6 +411,80 @@ async fn render_png(State(state): State<Arc<AppState>>, body: Bytes) -> Response
         },
         Err(r) => r.into_response(),
     }
+}
+
+/// Keys of a nucleus request, each the `jungck nucleus` option of the same name.
+const NUCLEUS_KEYS: [&str; 11] = [
+    "scheme", "n", "alpha", "beta", "gamma", "jungck_s", "jungck_t", "z0", "period", "near",
+    "digits",
+];
+
+/// Most digits a nucleus request may ask for.
+const NUCLEUS_DIGITS: u64 = 2000;
+
+/// `POST /api/nucleus`: the `c` of period `period` that Newton reaches from `near`, as
+/// `jungck nucleus` finds it: `{"c", "multiplier_abs", "class"}`.
+async fn nucleus(State(state): State<Arc<AppState>>, body: Bytes) -> Response {
+    let parsed = (|| -> Result<Vec<(String, String)>, UsageError> {
+        let v: serde_json::Value = serde_json::from_slice(&body)
+            .map_err(|e| UsageError(format!("the request is not valid JSON: {e}")))?;
+        let options = options_of(&v, &NUCLEUS_KEYS)?;
+        if let Some((_, d)) = options.iter().find(|(k, _)| k == "digits")
+            && d.parse::<u64>().is_ok_and(|d| d > NUCLEUS_DIGITS)
+        {
+            return Err(UsageError(format!(
+                "digits = {d} is above this server's limit of {NUCLEUS_DIGITS}"
+            )));
+        }
+        Ok(options)
+    })();
+    let options = match parsed {
+        Ok(o) => o,
+        Err(e) => return Refusal::Usage(e).into_response(),
+    };
+    let Ok(_slot) = state.renders.try_acquire() else {
+        return Refusal::Busy(state.max_renders).into_response();
+    };
+    let found =
+        tokio::task::spawn_blocking(move || crate::points_cmd::nucleus_from_options(&options))
+            .await;
+    match found {
+        Ok(Ok((c, abs, class))) => axum::Json(serde_json::json!({
+            "c": c.to_string(),
+            "multiplier_abs": abs,
+            "class": class,
+        }))
+        .into_response(),
+        Ok(Err(e)) => Refusal::Usage(e).into_response(),
+        Err(e) => Refusal::Failed(format!("the search stopped: {e}")).into_response(),
+    }
+}
+
+/// The options of a JSON object whose keys are among `keys` (`_` becomes `-`), values as text.
+fn options_of(v: &serde_json::Value, keys: &[&str]) -> Result<Vec<(String, String)>, UsageError> {
+    let obj = v
+        .as_object()
+        .ok_or_else(|| UsageError("the request must be a JSON object of options".into()))?;
+    obj.iter()
+        .map(|(k, v)| {
+            if !keys.contains(&k.as_str()) {
+                return Err(UsageError(format!(
+                    "unknown option {k:?}; the options are {}",
+                    keys.join(", ")
+                )));
+            }
+            let text = match v {
+                serde_json::Value::String(s) => s.clone(),
+                serde_json::Value::Number(n) => n.to_string(),
+                _ => {
+                    return Err(UsageError(format!(
+                        "option {k:?}: expected a string or a number"
+                    )));
+                }
+            };
+            Ok((k.replace('_', "-"), text))
+        })
+        .collect()
 }
 
 /// Starts the desktop's browser on `url`, if the machine has one.
