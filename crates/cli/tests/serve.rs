@@ -513,7 +513,7 @@ fn the_stream_refines_to_the_api_counts_and_a_new_view_cancels_the_old() {
         .unwrap();
     let frames = read_until_done(&mut ws, 1);
     let steps: Vec<u32> = frames.iter().map(|f| f.0).collect();
-    assert_eq!(steps, [8, 4, 2, 1], "coarse to fine");
+    assert_eq!(steps, [8, 4, 1], "coarse to fine");
     let (_, cols, rows, values) = frames.last().unwrap();
     assert_eq!((*cols, *rows), (96, 64));
     // The last pass is the whole image: its values say exactly which pixels escaped, and the

@@ -18,8 +18,9 @@ use tokio::sync::mpsc::UnboundedSender;
 pub const FRAME_MAGIC: &[u8; 4] = b"JGK1";
 /// Bytes before a frame's values.
 pub const FRAME_HEADER: usize = 20;
-/// Subsampling of the passes, coarse to fine.
-const PASSES: [u32; 4] = [8, 4, 2, 1];
+/// Subsampling of the passes, coarse to fine. Each pass computes its pixels anew, so the
+/// coarse ones cost 1/64 + 1/16 of the full frame (a 1/2 pass would add another quarter).
+const PASSES: [u32; 3] = [8, 4, 1];
 
 pub async fn upgrade(State(state): State<Arc<AppState>>, ws: WebSocketUpgrade) -> Response {
     let limit = state.limits.body_bytes;
