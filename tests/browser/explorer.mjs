@@ -44,6 +44,19 @@ try {
   const shown = await page.locator("#center").inputValue();
   const served = await page.evaluate(() => document.body.dataset.serverCenter);
   if (shown !== served) fail("the page shows centre " + shown + ", the server rendered " + served);
+  // Colours change in the page alone: a custom gradient recolours without a new request.
+  const sample = () => page.evaluate(() => {
+    const d = document.getElementById("canvas").getContext("2d").getImageData(10, 10, 1, 1).data;
+    return [d[0], d[1], d[2]].join(",");
+  });
+  const seqBefore = await page.evaluate(() => document.body.dataset.seq);
+  const colourBefore = await sample();
+  await page.selectOption("#palette", "custom");
+  await page.fill("#gradient", "#ff0000,#00ff00,#0000ff");
+  await page.locator("#gradient").dispatchEvent("change");
+  const colourAfter = await sample();
+  if (colourAfter === colourBefore) fail("the custom gradient did not recolour: " + colourAfter);
+  if (await page.evaluate(() => document.body.dataset.seq) !== seqBefore) fail("changing colours re-rendered");
   // The Julia preview follows the cursor over the Mandelbrot plane.
   await page.mouse.move(box.x + box.width * 0.4, box.y + box.height * 0.3);
   await page.waitForFunction(() => document.getElementById("jc").textContent.startsWith("c = "), null, { timeout: 30000 });
