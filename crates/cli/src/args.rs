@@ -23,16 +23,15 @@ impl From<ParamError> for UsageError {
     }
 }
 
-/// A clap error as one line: what was wrong and what is allowed (the usage hint clap appends
-/// is available through --help). A first line that ends in ':' lists its subject on the
-/// indented lines below ("required arguments were not provided:"); those join it.
+/// A clap error as one line without clap's `error: ` prefix: what was wrong and what is
+/// allowed (the usage hint clap appends is available through --help). A first line that ends
+/// in ':' lists its subject on the indented lines below ("required arguments were not
+/// provided:"); those join it.
 pub fn clap_message(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let mut lines = text.lines();
-    let mut first = lines
-        .next()
-        .unwrap_or("error: invalid arguments")
-        .to_string();
+    let first = lines.next().unwrap_or("invalid arguments");
+    let mut first = first.strip_prefix("error: ").unwrap_or(first).to_string();
     if first.ends_with(':') {
         let items: Vec<&str> = lines
             .take_while(|l| l.starts_with(' '))
@@ -41,6 +40,21 @@ pub fn clap_message(e: &clap::Error) -> String {
         first = format!("{first} {}", items.join(", "));
     }
     first
+}
+
+/// `A`'s options as `jungck <name> --key=value …` would parse them: the same defaults, ranges
+/// and wording, for requests that do not come from a command line (the server's).
+pub fn parse_options<A: clap::Args + clap::FromArgMatches>(
+    name: &'static str,
+    options: &[(String, String)],
+) -> Result<A, UsageError> {
+    let argv =
+        std::iter::once(name.to_string()).chain(options.iter().map(|(k, v)| format!("--{k}={v}")));
+    let usage = |e: clap::Error| UsageError(clap_message(&e));
+    let m = A::augment_args(clap::Command::new(name))
+        .try_get_matches_from(argv)
+        .map_err(usage)?;
+    A::from_arg_matches(&m).map_err(usage)
 }
 
 /// Largest number of iterations of one orbit.

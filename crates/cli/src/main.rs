@@ -75,7 +75,7 @@ fn main() -> ExitCode {
                     ExitCode::SUCCESS
                 };
             }
-            eprintln!("{}", args::clap_message(&e));
+            eprintln!("error: {}", args::clap_message(&e));
             return ExitCode::from(2);
         }
     };

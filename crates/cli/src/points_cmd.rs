@@ -409,14 +409,7 @@ pub fn cycle(args: &CycleArgs) -> Result<()> {
 pub fn nucleus_from_options(
     options: &[(String, String)],
 ) -> Result<(ComplexDecimal, f64, &'static str), UsageError> {
-    use clap::{Args as _, FromArgMatches as _};
-    let argv = std::iter::once("nucleus".to_string())
-        .chain(options.iter().map(|(k, v)| format!("--{k}={v}")));
-    let usage = |e: clap::Error| UsageError(crate::args::clap_message(&e));
-    let m = NucleusArgs::augment_args(clap::Command::new("nucleus"))
-        .try_get_matches_from(argv)
-        .map_err(usage)?;
-    let args = NucleusArgs::from_arg_matches(&m).map_err(usage)?;
+    let args: NucleusArgs = crate::args::parse_options("nucleus", options)?;
     let p = args.common.scheme.params()?;
     let digits = args.common.digits as usize;
     let nu = points::nucleus(&p, &args.z0, args.period, &args.near, digits)

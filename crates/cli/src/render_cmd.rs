@@ -913,27 +913,18 @@ pub fn job_from_options(
     plane: &str,
     options: &[(String, String)],
 ) -> Result<(Job, RunArgs), UsageError> {
-    use clap::{Args as _, FromArgMatches as _};
-    let argv =
-        std::iter::once(plane.to_string()).chain(options.iter().map(|(k, v)| format!("--{k}={v}")));
-    let usage = |e: clap::Error| UsageError(crate::args::clap_message(&e));
+    use crate::args::parse_options;
     let anyhow_usage = |e: anyhow::Error| match e.downcast::<UsageError>() {
         Ok(u) => u,
         Err(e) => UsageError(format!("{e:#}")),
     };
     let (image, plane) = match plane {
         "mandelbrot" => {
-            let m = MandelbrotArgs::augment_args(clap::Command::new("mandelbrot"))
-                .try_get_matches_from(argv)
-                .map_err(usage)?;
-            let a = MandelbrotArgs::from_arg_matches(&m).map_err(usage)?;
+            let a: MandelbrotArgs = parse_options("mandelbrot", options)?;
             (a.image, Plane::Mandelbrot { z0: a.z0 })
         }
         "julia" => {
-            let m = JuliaArgs::augment_args(clap::Command::new("julia"))
-                .try_get_matches_from(argv)
-                .map_err(usage)?;
-            let a = JuliaArgs::from_arg_matches(&m).map_err(usage)?;
+            let a: JuliaArgs = parse_options("julia", options)?;
             (a.image, Plane::Julia { c: a.c })
         }
         other => {

@@ -99,13 +99,11 @@ impl Limits {
                 self.precision
             )));
         }
-        // The precision a radius needs is about log2(|center| / radius) + 64 bits.
-        let (r, c) = (v.radius.order(), v.center.order().unwrap_or(0).max(0));
-        let max_depth = (f64::from(self.precision - 64) * std::f64::consts::LOG10_2) as i64;
-        if r.is_some_and(|r| c - r > max_depth) {
+        let need = jungck_render::deep::bits_needed(&job.spec);
+        if need > u64::from(self.precision) {
             return Err(UsageError(format!(
-                "radius = {} needs more than this server's limit of {} bits of precision \
-                 (views to about 1e-{max_depth} of their centre)",
+                "radius = {} needs {need} bits of precision, more than this server's limit of {} \
+                 bits",
                 v.radius, self.precision
             )));
         }
@@ -238,7 +236,6 @@ async fn guard(State(state): State<Arc<AppState>>, req: Request, next: Next) -> 
 
 /// `{"error": message}` with `status`.
 fn error(status: StatusCode, message: &str) -> Response {
-    let message = message.strip_prefix("error: ").unwrap_or(message);
     (status, axum::Json(serde_json::json!({ "error": message }))).into_response()
 }
 

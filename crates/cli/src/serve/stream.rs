@@ -81,7 +81,6 @@ fn start(
         .and_then(|s| s.as_u64())
         .unwrap_or(0);
     let fail = |e: String| {
-        let e = e.strip_prefix("error: ").unwrap_or(&e).to_string();
         let _ = tx.send(text(json!({"type": "error", "seq": seq, "error": e})));
         None
     };

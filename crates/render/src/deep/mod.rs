@@ -31,8 +31,9 @@ mod tests;
 use jump::*;
 use lanes::*;
 use mpfr::*;
+pub(crate) use prepare::Prepared;
+pub use prepare::bits_needed;
 use prepare::*;
-pub(crate) use prepare::{Prepared, bits_needed};
 use reference::*;
 use scalar::*;
 

@@ -392,7 +392,7 @@ impl Prepared {
 
 /// MPFR bits the pixels of `spec` need: the centre's (and for Julia views the fixed `c`'s)
 /// digits to the pixel size.
-pub(crate) fn bits_needed(spec: &RenderSpec) -> u64 {
+pub fn bits_needed(spec: &RenderSpec) -> u64 {
     let v = &spec.view;
     let mut need = view_bits(&v.center, &v.radius, v.height);
     if let Plane::Julia { c } = &spec.plane {
