@@ -585,3 +585,122 @@ fn the_sampled_mpfr_check_finds_exactly_the_differing_pixels() {
     );
     assert_eq!(got, want);
 }
+
+/// `s` with its centre moved by `(dx, dy)` radii and its radius multiplied by `zoom`, in MPFR.
+fn moved(s: &RenderSpec, dx: f64, dy: f64, zoom: f64) -> RenderSpec {
+    let parse = |d: &Decimal| rug::Float::parse(d.to_string()).unwrap();
+    let r = rug::Float::with_val(4000, parse(&s.view.radius));
+    let prec = (-(r.clone().log2().to_f64())).max(0.0) as u32 + 200;
+    let at = |d: &Decimal, by: f64| {
+        let mut v = rug::Float::with_val(prec, parse(d));
+        v += rug::Float::with_val(prec, &r * by);
+        v.to_string_radix(10, None)
+    };
+    let (re, im) = (at(&s.view.center.re, dx), at(&s.view.center.im, dy));
+    let sign = if im.starts_with('-') { "" } else { "+" };
+    let mut t = s.clone();
+    t.view.center = format!("{re}{sign}{im}i").parse().unwrap();
+    t.view.radius = rug::Float::with_val(prec, &r * zoom)
+        .to_string_radix(10, Some(20))
+        .parse()
+        .unwrap();
+    t
+}
+
+#[test]
+fn pans_and_zooms_reuse_the_references_and_match_mpfr() {
+    // An explorer's next view, on the references of the one before: the MPFR orbits, tables
+    // and tubes are not recomputed (the renderers share them), and the counts still agree
+    // with direct MPFR, on a Mandelbrot view whose reference is a nucleus off the centre, a
+    // Mandelbrot view at 1e-320, and a Julia view at 1e-320 (where every pan outgrows the
+    // series start's disc, so the derived view computes its own).
+    let picard = view_1e14(24, 18, 4036);
+    let ishikawa = spec(
+        &params(SchemeKind::Ishikawa, 2, "1", "1"),
+        mandel(),
+        "0+1i",
+        "3e-320",
+        24,
+        18,
+        4000,
+    );
+    let julia = repelling_julia_view("1e-320", 4000);
+    for (name, base) in [
+        ("picard 1e14", &picard),
+        ("ishikawa 1e-320", &ishikawa),
+        ("julia 1e-320", &julia),
+    ] {
+        // An explorer's references: a disc twice the view's, and precision for a few decades
+        // deeper.
+        let need = jungck::render::deep::bits_needed(base) as u32;
+        let margin = tuned(Engine::Bla, |d| {
+            d.disc_margin = 2.0;
+            d.precision = Some(need + 16);
+        });
+        let first = prepare(base, margin, LIMIT).unwrap();
+        let steps = first.stats().deep.unwrap().reference_steps;
+        for (what, dx, dy, zoom) in [
+            ("a 10 % pan", 0.27, 0.0, 1.0),
+            ("a diagonal pan", -0.2, 0.3, 1.0),
+            ("a zoom in at the corner", 0.6, -0.5, 0.5),
+            ("a zoom out", 0.0, 0.0, 1.6),
+        ] {
+            let next = moved(base, dx, dy, zoom);
+            let derived = first
+                .reuse(&next)
+                .unwrap()
+                .unwrap_or_else(|| panic!("{name}: {what} is within reach"));
+            assert!(derived.shares_references(&first), "{name}: {what}");
+            let got = derived.render().unwrap();
+            let stats = derived.stats().deep.unwrap();
+            // The main orbit is the first one's; a critical point's, built when a pixel first
+            // needs it, is built once for all of them.
+            assert_eq!(stats.reference_steps[0], steps[0], "{name}: {what}");
+            assert_eq!(
+                first.stats().deep.unwrap().reference_steps,
+                stats.reference_steps,
+                "{name}: {what}: the same references"
+            );
+            let truth = render(&next, Engine::Mpfr);
+            assert!(distinct(&truth) >= 4, "{name}: {what}: structure");
+            let rate = disagreement(&truth, &got);
+            eprintln!(
+                "{name}, {what}: derived vs mpfr {:.3} % differ (series start {})",
+                100.0 * rate,
+                stats.series_steps
+            );
+            assert!(
+                rate <= 0.005,
+                "{name}: {what}: {:.2} % differ",
+                100.0 * rate
+            );
+        }
+    }
+    // Out of reach: past the disc of a Mandelbrot view's references, another max-iter, the
+    // f64 engine.
+    let tight = prepare(&picard, opts(Engine::Bla), LIMIT).unwrap();
+    assert!(
+        tight
+            .reuse(&moved(&picard, 0.0, 0.0, 2.0))
+            .unwrap()
+            .is_none()
+    );
+    // Past the references' precision.
+    let deep = prepare(&ishikawa, opts(Engine::Bla), LIMIT).unwrap();
+    assert!(
+        deep.reuse(&moved(&ishikawa, 0.0, 0.0, 1e-3))
+            .unwrap()
+            .is_none()
+    );
+    let mut other = picard.clone();
+    other.max_iter += 1;
+    assert!(tight.reuse(&other).unwrap().is_none());
+    let shallow = spec(&picard.params, mandel(), "-0.5+0i", "1", 16, 12, 100);
+    let f64_renderer = Renderer::new(&shallow, &opts(Engine::F64), None).unwrap();
+    assert!(
+        f64_renderer
+            .reuse(&moved(&shallow, 0.1, 0.0, 1.0))
+            .unwrap()
+            .is_none()
+    );
+}

@@ -351,6 +351,52 @@ impl Renderer {
         }
         Reach::References
     }
+
+    /// A renderer of `other` on this renderer's references, where [`Renderer::reach`] says
+    /// they serve it: no reference orbit, table or settle tube is computed (only, for a Julia
+    /// view beyond the disc of the shared series start, its own series start). `Ok(None)`
+    /// where they do not serve it. The counts are the deep engine's from these references;
+    /// a fresh [`Renderer::new`] of `other` may choose another reference (the nucleus near
+    /// its own centre) and precision, so pixels at the engine's tolerance may differ from it,
+    /// as any two references may.
+    pub fn reuse(&self, other: &RenderSpec) -> Result<Option<Renderer>, RenderError> {
+        let start = std::time::Instant::now();
+        if matches!(self.reach(other), Reach::No(_)) {
+            return Ok(None);
+        }
+        other.check_range()?;
+        let Inner::Deep(p) = &self.inner else {
+            return Ok(None);
+        };
+        let Some(d) = p.derive(other)? else {
+            return Ok(None);
+        };
+        Ok(Some(Renderer {
+            spec: other.clone(),
+            engine: self.engine,
+            inner: Inner::Deep(Box::new(d)),
+            prepare_secs: start.elapsed().as_secs_f64(),
+            iterations: AtomicU64::new(0),
+        }))
+    }
+
+    /// Whether `other` renders from the same reference orbits as this renderer (one made by
+    /// [`Renderer::reuse`] of the other, or both of a third).
+    pub fn shares_references(&self, other: &Renderer) -> bool {
+        match (&self.inner, &other.inner) {
+            (Inner::Deep(a), Inner::Deep(b)) => a.shares_references(b),
+            _ => false,
+        }
+    }
+
+    /// Bytes of the reference orbits and tables built so far (0 for `f64`), shared by the
+    /// renderers [`Renderer::reuse`] makes: what keeping this renderer for reuse costs.
+    pub fn reference_bytes(&self) -> u64 {
+        match &self.inner {
+            Inner::F64(_) => 0,
+            Inner::Deep(p) => p.reference_bytes(),
+        }
+    }
 }
 
 /// A render's statistics, for `-v` and the benchmarks. `Display` prints them as the CLI

@@ -687,7 +687,7 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             main_keys,
             main_cycle: cycle_of(0),
             tau: tau_v,
-            main_is_critical: p.main_is_critical,
+            main_is_critical: p.shared.main_is_critical,
             max_iter,
             tubes: main_tube
                 || (0..lanes)

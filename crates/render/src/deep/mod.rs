@@ -58,7 +58,7 @@ use jungck_mpfr::reference::{
 use jungck_mpfr::{MAX_PRECISION, Mpfr};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// Which engine renders the pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -5,7 +5,9 @@
 
 use super::*;
 
-/// Everything computed once per deep render before the pixels.
+/// Everything computed once per deep render before the pixels: what the view's pixels read
+/// (its centre, pixel spacing, offset from the references, series start) and the references
+/// themselves, which views derived from this one share ([`Prepared::derive`]).
 pub(crate) struct Prepared {
     pub(super) spec: RenderSpec,
     /// `Perturbation`, `Bla` or `Mpfr`.
@@ -13,7 +15,7 @@ pub(crate) struct Prepared {
     pub(super) opts: DeepOptions,
     pub(super) bits: u32,
     pub(super) mandelbrot: bool,
-    /// `c` of the references (the centre for Mandelbrot images, the fixed `c` for Julia).
+    /// `c` of the view (the centre for Mandelbrot images, the fixed `c` for Julia).
     pub(super) c: Cx<Mpfr>,
     /// `c` rounded to `f64` (every pixel's escape radius and colour start from it; converting
     /// it per pixel would be a measurable share of a shallow view).
@@ -23,8 +25,23 @@ pub(crate) struct Prepared {
     pub(super) z0: Cx<Mpfr>,
     /// Pixel spacing `2r/H`.
     pub(super) step: Fx,
-    /// The references' `c` minus the view's (non-zero when a nucleus is the reference).
+    /// The references' origin minus the view's centre: for Mandelbrot views their `c` (non-zero
+    /// when a nucleus is the reference), for Julia views the main reference's start (non-zero
+    /// in a derived view). A pixel's offset from the origin is its offset from the centre minus
+    /// this.
     pub(super) shift: Cx<Fx>,
+    /// Where every pixel starts (BLA with the series on; iteration 0 otherwise).
+    pub(super) common: Option<CommonStart>,
+    pub(super) stats: DeepStats,
+    /// What the pixels did so far, over every call.
+    pub(super) totals: Totals,
+    pub(super) shared: Arc<Shared>,
+}
+
+/// What a preparation shares with the views derived from it: the references (the main one,
+/// and one per critical point of `F`, built when a pixel first needs it), how to make them,
+/// and the main reference's series start with the disc it holds for.
+pub(crate) struct Shared {
     pub(super) refs: Vec<OnceLock<Reference>>,
     /// Held while a critical-point reference is built (the others wait for it, as they would
     /// in `OnceLock::get_or_init`, but a cancelled build leaves the slot empty).
@@ -34,11 +51,14 @@ pub(crate) struct Prepared {
     pub(super) critical: Vec<Cx<f64>>,
     /// The first reference starts at a critical point (Picard's 0).
     pub(super) main_is_critical: bool,
-    /// Where every pixel starts (BLA with the series on; iteration 0 otherwise).
-    pub(super) common: Option<CommonStart>,
-    pub(super) stats: DeepStats,
-    /// What the pixels did so far, over every call.
-    pub(super) totals: Totals,
+    /// The references' origin in MPFR: their `c` for Mandelbrot views, the main reference's
+    /// start for Julia views.
+    pub(super) origin: Cx<Mpfr>,
+    /// The series start of the main reference and the largest offset from the origin it holds
+    /// for.
+    pub(super) common: Option<(CommonStart, Fx)>,
+    /// The memory limit the preparation was checked against (derived views are too).
+    pub(super) memory_limit: u64,
 }
 
 /// `|x|²` of a complex in `f64`.
@@ -135,14 +155,17 @@ impl Prepared {
         } else if with_refs {
             main = Some(orbit(&c, main_start, spec.max_iter)?);
         }
-        let dc_max = if mandelbrot {
-            let mut d = Fx::ZERO;
-            shift.abs_into(&mut d);
-            d.add_assign(&half_diag);
+        let margin = |mut d: Fx| {
             if opts.disc_margin > 1.0 {
                 d.mul_assign(&Fx::from(opts.disc_margin));
             }
             d
+        };
+        let dc_max = if mandelbrot {
+            let mut d = Fx::ZERO;
+            shift.abs_into(&mut d);
+            d.add_assign(&half_diag);
+            margin(d)
         } else {
             Fx::ZERO
         };
@@ -182,48 +205,25 @@ impl Prepared {
             memory_limit.saturating_sub(image + orbits),
             Ordering::Relaxed,
         );
-        // Every pixel's common start (a series along the main orbit), computed while the
-        // orbit's table is built.
-        let common_of = |orbit: &ReferenceOrbit| {
-            if engine != Engine::Bla || !opts.series {
-                return None;
-            }
-            let start = orbit.f64[0].x;
-            let t = if mandelbrot { dc_max } else { half_diag };
-            let m64 = f64_machine(spec, maker.c.to_f64());
-            // The escape radius is 1-Lipschitz in |c|, so no pixel's is below this.
-            let r = (m64.bailout_sq().sqrt() - if mandelbrot { t.to_f64() } else { 0.0 })
-                * (1.0 - 1e-12);
-            let bounds = StartBounds {
-                t,
-                mandelbrot,
-                start,
-                critical: &critical,
-                floor: floor_sq(&start),
-                bail_sq: r * r,
-                max_iter: spec.max_iter,
-                epsilon: opts.bla_epsilon,
-                // (A heuristic, not tuned: a quarter step per pixel.)
-                max_steps: (spec.view.width.saturating_mul(spec.view.height) / 4).max(256),
-                cycle_start: orbit.cycle_start(),
-            };
-            struct Run<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a StartBounds<'a>);
-            impl WithScheme for Run<'_> {
-                type Output = Option<CommonStart>;
-                fn run<S: Scheme>(self) -> Option<CommonStart> {
-                    common_start::<S>(self.0, self.1, self.2)
-                }
-            }
-            dispatch(spec.params.kind, Run(&spec.params, &orbit.fx, &bounds))
+        // Every pixel's common start (a series along the main orbit) holds for offsets from
+        // the origin up to `t`: the tables' disc for Mandelbrot views, the view's half-diagonal
+        // (with the margin) for Julia views.
+        let t = if mandelbrot {
+            dc_max
+        } else {
+            margin(half_diag)
         };
-        // The main reference now; one per critical point of F when a pixel first rebases onto
-        // it (interior views and most Picard ones never do).
+        // The main reference now, its series start computed while its table is built; one per
+        // critical point of F when a pixel first rebases onto it (interior views and most
+        // Picard ones never do).
         let mut refs: Vec<OnceLock<Reference>> = Vec::new();
         let mut common = None;
         if let Some(orbit) = main {
-            let (main_ref, cs) = maker.finish_beside(orbit, common_of);
+            let (main_ref, cs) = maker.finish_beside(orbit, |o| {
+                common_start_for(spec, engine, &opts, &maker, &critical, o, t)
+            });
             refs.push(OnceLock::from(main_ref));
-            common = cs;
+            common = cs.map(|cs| (cs, t));
             if opts.critical_references {
                 refs.extend(critical.iter().map(|_| OnceLock::new()));
             }
@@ -231,10 +231,15 @@ impl Prepared {
         let mut stats = DeepStats {
             bits,
             nucleus_period: nucleus,
-            series_steps: common.as_ref().map_or(0, |c| c.k),
+            series_steps: common.as_ref().map_or(0, |c| c.0.k),
             ..DeepStats::default()
         };
         maker.budget.report(&mut stats);
+        let origin = if mandelbrot {
+            maker.c.clone()
+        } else {
+            center.clone()
+        };
         Ok(Prepared {
             spec: spec.clone(),
             engine,
@@ -247,22 +252,104 @@ impl Prepared {
             z0,
             step,
             shift,
-            refs,
-            building: Mutex::new(()),
-            maker,
-            critical,
-            main_is_critical,
+            common: common.as_ref().map(|c| c.0.clone()),
+            stats,
+            totals: Totals::default(),
+            shared: Arc::new(Shared {
+                refs,
+                building: Mutex::new(()),
+                maker,
+                critical,
+                main_is_critical,
+                origin,
+                common,
+                memory_limit,
+            }),
+        })
+    }
+
+    /// The preparation of `spec`, a view with this one's scheme, plane, max-iter and bailout
+    /// whose pixels need no more precision than this one's (see [`crate::Renderer::reach`]),
+    /// on this one's references: only the view's centre, spacing and offset from the
+    /// references are computed, and its series start where the shared one does not hold for
+    /// it. `None` when the view's pixels leave the disc the references were made for.
+    pub(crate) fn derive(&self, spec: &RenderSpec) -> Result<Option<Prepared>, DeepError> {
+        let sh = &self.shared;
+        spec.view.validate_common(sh.memory_limit)?;
+        let bits = self.bits;
+        let mp = |z: &ComplexDecimal| Cx::<Mpfr>::from_decimal(z, &bits);
+        let center = mp(&spec.view.center);
+        let c = match &spec.plane {
+            Plane::Julia { .. } => self.c.clone(),
+            Plane::Mandelbrot { .. } => center.clone(),
+        };
+        let radius = Mpfr::from_decimal(&spec.view.radius, &bits);
+        let mut step = radius.0 * 2u32;
+        step /= spec.view.height;
+        let step = to_fx(&Mpfr(step));
+        let mut d = sh.origin.clone();
+        d.sub_assign(&center);
+        let shift = Cx::new(to_fx(&d.re), to_fx(&d.im));
+        // The largest offset of a pixel from the origin: |shift| + half the diagonal + a pixel.
+        let mut reach = step;
+        reach.mul_assign(&Fx::from(spec.view.half_diagonal_pixels()));
+        let mut far = Fx::ZERO;
+        shift.abs_into(&mut far);
+        reach.add_assign(&far);
+        let within = |limit: f64| {
+            let r = reach.to_f64();
+            r.is_finite() && r * (1.0 + 1e-9) <= limit
+        };
+        if self.mandelbrot && !within(sh.maker.dc_max) {
+            return Ok(None);
+        }
+        let common = match &sh.common {
+            Some((cs, t)) if within(t.to_f64()) => Some(cs.clone()),
+            _ => match sh.refs.first().and_then(|r| r.get()) {
+                Some(main) => common_start_for(
+                    spec,
+                    self.engine,
+                    &self.opts,
+                    &sh.maker,
+                    &sh.critical,
+                    &main.orbit,
+                    reach,
+                ),
+                None => None,
+            },
+        };
+        let stats = DeepStats {
+            bits,
+            nucleus_period: self.stats.nucleus_period,
+            series_steps: common.as_ref().map_or(0, |c| c.k),
+            ..DeepStats::default()
+        };
+        Ok(Some(Prepared {
+            spec: spec.clone(),
+            engine: self.engine,
+            opts: self.opts,
+            bits,
+            mandelbrot: self.mandelbrot,
+            c_f64: c.to_f64(),
+            c,
+            center,
+            z0: self.z0.clone(),
+            step,
+            shift,
             common,
             stats,
             totals: Totals::default(),
-        })
+            shared: sh.clone(),
+        }))
     }
 
     /// Reference `i` (0 the main one, `i ≥ 1` the one from critical point `i − 1`) where it
     /// has been computed: the main one always, a critical point's once a pixel rebased onto it
     /// ([`Prepared::reference_or_build`]).
     pub(super) fn reference(&self, i: usize) -> &Reference {
-        self.refs[i].get().expect("built before any pixel is on it")
+        self.shared.refs[i]
+            .get()
+            .expect("built before any pixel is on it")
     }
 
     /// Reference `i`, computed the first time a pixel asks for it (by one thread; the others
@@ -273,22 +360,29 @@ impl Prepared {
         i: usize,
         cancel: Option<&AtomicBool>,
     ) -> Option<&Reference> {
-        if let Some(r) = self.refs[i].get() {
+        if let Some(r) = self.shared.refs[i].get() {
             return Some(r);
         }
-        let _one = self.building.lock().unwrap_or_else(|e| e.into_inner());
-        if self.refs[i].get().is_none() {
-            let r = self.maker.critical(self.critical[i - 1], cancel)?;
-            let _ = self.refs[i].set(r);
+        let _one = self
+            .shared
+            .building
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if self.shared.refs[i].get().is_none() {
+            let r = self
+                .shared
+                .maker
+                .critical(self.shared.critical[i - 1], cancel)?;
+            let _ = self.shared.refs[i].set(r);
         }
-        self.refs[i].get()
+        self.shared.refs[i].get()
     }
 
     /// Where reference `i` starts, without computing it.
     pub(super) fn start(&self, i: usize) -> Cx<f64> {
         match i {
             0 => self.reference(0).start,
-            _ => self.critical[i - 1],
+            _ => self.shared.critical[i - 1],
         }
     }
 
@@ -356,8 +450,9 @@ impl Prepared {
         s.corrected_pixels = get(&t.corrected);
         s.settled_pixels = get(&t.settled);
         s.mpfr_pixels = get(&t.mpfr);
-        self.maker.budget.report(&mut s);
+        self.shared.maker.budget.report(&mut s);
         s.reference_steps = self
+            .shared
             .refs
             .iter()
             .filter_map(|r| r.get().map(|r| r.orbit.len()))
@@ -365,16 +460,35 @@ impl Prepared {
         s
     }
 
+    /// Bytes the references built so far take (orbits, tables and per-index data): what a
+    /// cache of preparations holds beside the renders.
+    pub(crate) fn reference_bytes(&self) -> u64 {
+        self.shared
+            .refs
+            .iter()
+            .filter_map(|r| r.get())
+            .map(|r| {
+                let len = r.orbit.len() as u64;
+                Reference::bytes_for(len) + r.table.as_ref().map_or(0, |_| BlaTable::bytes_for(len))
+            })
+            .sum()
+    }
+
+    /// Whether `other` renders from the same references as this preparation.
+    pub(crate) fn shares_references(&self, other: &Prepared) -> bool {
+        Arc::ptr_eq(&self.shared, &other.shared)
+    }
+
     /// `c` of the references (the nucleus near the centre of a Mandelbrot view, the view's
     /// `c` otherwise).
     pub(crate) fn reference_c(&self) -> &Cx<Mpfr> {
-        &self.maker.c
+        &self.shared.maker.c
     }
 
     /// The largest `|Δc|` of a pixel from [`Prepared::reference_c`] that the tables and
     /// settle tubes hold for (0 for Julia views).
     pub(crate) fn dc_max(&self) -> f64 {
-        self.maker.dc_max
+        self.shared.maker.dc_max
     }
 
     /// The count of pixel `(row, col)` in direct MPFR (the `mpfr` engine's pixel).
@@ -476,6 +590,48 @@ fn nucleus_reference(
     } else {
         at_centre(orbit(c, spec.max_iter)?)
     })
+}
+
+/// The common start of every pixel whose offset from the origin is at most `t` (a series
+/// along the main orbit, [`common_start`]); `None` without BLA or with the series off.
+fn common_start_for(
+    spec: &RenderSpec,
+    engine: Engine,
+    opts: &DeepOptions,
+    maker: &RefMaker,
+    critical: &[Cx<f64>],
+    orbit: &ReferenceOrbit,
+    t: Fx,
+) -> Option<CommonStart> {
+    if engine != Engine::Bla || !opts.series {
+        return None;
+    }
+    let mandelbrot = matches!(spec.plane, Plane::Mandelbrot { .. });
+    let start = orbit.f64[0].x;
+    let m64 = f64_machine(spec, maker.c.to_f64());
+    // The escape radius is 1-Lipschitz in |c|, so no pixel's is below this.
+    let r = (m64.bailout_sq().sqrt() - if mandelbrot { t.to_f64() } else { 0.0 }) * (1.0 - 1e-12);
+    let bounds = StartBounds {
+        t,
+        mandelbrot,
+        start,
+        critical,
+        floor: floor_sq(&start),
+        bail_sq: r * r,
+        max_iter: spec.max_iter,
+        epsilon: opts.bla_epsilon,
+        // (A heuristic, not tuned: a quarter step per pixel.)
+        max_steps: (spec.view.width.saturating_mul(spec.view.height) / 4).max(256),
+        cycle_start: orbit.cycle_start(),
+    };
+    struct Run<'a>(&'a SchemeParams, &'a [RefStep<Fx>], &'a StartBounds<'a>);
+    impl WithScheme for Run<'_> {
+        type Output = Option<CommonStart>;
+        fn run<S: Scheme>(self) -> Option<CommonStart> {
+            common_start::<S>(self.0, self.1, self.2)
+        }
+    }
+    dispatch(spec.params.kind, Run(&spec.params, &orbit.fx, &bounds))
 }
 
 /// The critical points of `F` at `c` (Aberth in `f64`; multiple roots converge slowly, so the

@@ -124,9 +124,9 @@ pub(super) fn floor_sq(p: &Cx<f64>) -> f64 {
 
 impl<'a> RowCtx<'a> {
     pub(super) fn new(p: &'a Prepared, cancel: Option<&'a AtomicBool>) -> Self {
-        let starts_f64: Vec<Cx<f64>> = (0..p.refs.len()).map(|i| p.start(i)).collect();
+        let starts_f64: Vec<Cx<f64>> = (0..p.shared.refs.len()).map(|i| p.start(i)).collect();
         let min_f64: Vec<f64> = std::iter::once(starts_f64.first().map_or(0.0, floor_sq))
-            .chain(p.critical.iter().map(floor_sq))
+            .chain(p.shared.critical.iter().map(floor_sq))
             .collect();
         let fx = |zs: &[Cx<f64>]| -> Vec<Cx<Fx>> {
             zs.iter()
@@ -139,8 +139,8 @@ impl<'a> RowCtx<'a> {
             tau_sq: p.opts.glitch_tolerance * p.opts.glitch_tolerance,
             starts_fx: fx(&starts_f64),
             starts_f64,
-            crit_fx: fx(&p.critical),
-            crit_f64: p.critical.clone(),
+            crit_fx: fx(&p.shared.critical),
+            crit_f64: p.shared.critical.clone(),
             min_fx: min_f64.iter().map(|v| Fx::from(*v)).collect(),
             min_f64,
         }
@@ -257,7 +257,7 @@ pub(super) fn run<'a, S: Scheme, R: Num>(
             d.assign_sub(&x, &starts[0]);
             d.norm_sqr_into(&mut t);
             let mut best = ((ended || t < nd) && t >= floors[0]).then_some((0, t));
-            let glitch_main = p.main_is_critical && t < lim;
+            let glitch_main = p.shared.main_is_critical && t < lim;
             let (mut glitch_crit, mut uncorrectable) = (false, false);
             for (i, c) in crit.iter().enumerate() {
                 d.assign_sub(&x, c);
@@ -388,12 +388,15 @@ pub(super) fn f64_machine(spec: &RenderSpec, c: (f64, f64)) -> Machine<f64> {
 /// A pixel's starting state.
 pub(super) fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixel {
     let off = p.offset(row, col);
+    // The offset from the references' origin (zero shift: the view they were made for).
+    let mut from_origin = off;
+    if !(p.shift.re.is_zero() && p.shift.im.is_zero()) {
+        from_origin.sub_assign(&p.shift);
+    }
     let (delta, dc) = if p.mandelbrot {
-        let mut dc = off;
-        dc.sub_assign(&p.shift);
-        (Cx::new(Fx::ZERO, Fx::ZERO), dc)
+        (Cx::new(Fx::ZERO, Fx::ZERO), from_origin)
     } else {
-        (off, Cx::new(Fx::ZERO, Fx::ZERO))
+        (from_origin, Cx::new(Fx::ZERO, Fx::ZERO))
     };
     let c_f64 = pixel_c(p, &off);
     m64.set_c(&c_f64);

@@ -21,16 +21,16 @@ fn a_cancelled_critical_reference_is_not_kept_and_builds_later() {
         None,
     )
     .unwrap();
-    assert_eq!(p.critical.len(), 1, "{:?}", p.critical);
-    assert!(p.refs[1].get().is_none(), "lazy");
+    assert_eq!(p.shared.critical.len(), 1, "{:?}", p.shared.critical);
+    assert!(p.shared.refs[1].get().is_none(), "lazy");
     let raised = AtomicBool::new(true);
     assert!(p.reference_or_build(1, Some(&raised)).is_none());
     assert!(
-        p.refs[1].get().is_none(),
+        p.shared.refs[1].get().is_none(),
         "a cancelled build leaves the slot empty"
     );
     let r = p.reference_or_build(1, None).expect("not cancelled");
-    assert_eq!(r.start, p.critical[0]);
+    assert_eq!(r.start, p.shared.critical[0]);
     assert!(r.orbit.len() > 1);
     // Built once: a raised flag no longer matters.
     let again = p
@@ -205,7 +205,7 @@ fn lanes_agree_where_pixels_rebase_onto_a_critical_point() {
     let (p, jumps, _) = lanes_agree::<jungck_core::scheme::Mann>("mann 1e-30", &spec, o);
     assert!(jumps > 0);
     assert!(
-        p.refs[1].get().is_some(),
+        p.shared.refs[1].get().is_some(),
         "the critical point's reference was used"
     );
 }
