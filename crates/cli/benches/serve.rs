@@ -4,13 +4,10 @@
 //! view. Rounds interleave the variants, and medians are printed, since this host's speed
 //! drifts. `cargo bench -p jungck-cli --bench serve` (`-- --rounds N`, default 3).
 
-use jungck_core::decimal::ComplexDecimal;
-use jungck_core::real::Real;
-use jungck_mpfr::Mpfr;
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use common::location;
+use common::{location, panned};
 use std::net::TcpStream;
 use std::process::Command;
 use std::time::Instant;
@@ -21,23 +18,6 @@ type Socket = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStre
 const W: u32 = 1280;
 const H: u32 = 720;
 
-/// `center` moved right by `fraction` of the image's width.
-fn panned(center: &str, radius: &str, fraction: f64) -> String {
-    let c: ComplexDecimal = center.parse().unwrap();
-    let r = radius.parse().unwrap();
-    let bits = 4000u32;
-    let mut re = Mpfr::from_decimal(&c.re, &bits);
-    let mut d = Mpfr::from_decimal(&r, &bits);
-    d.mul_assign(&Mpfr::from_f64(
-        2.0 * fraction * f64::from(W) / f64::from(H),
-        &bits,
-    ));
-    re.add_assign(&d);
-    let im = c.im.to_string();
-    let sign = if im.starts_with('-') { "" } else { "+" };
-    format!("{}{sign}{im}i", re.to_sci(1200))
-}
-
 fn view(center: &str, radius: &str, max_iter: u64) -> serde_json::Value {
     serde_json::json!({
         "plane": "mandelbrot", "scheme": "picard", "alpha": "1", "beta": "1",
@@ -45,12 +25,13 @@ fn view(center: &str, radius: &str, max_iter: u64) -> serde_json::Value {
     })
 }
 
-/// Seconds to the first binary frame and to "done" of one view.
-fn stream(ws: &mut Socket, seq: u64, v: &serde_json::Value) -> (f64, f64) {
+/// Seconds to the first binary frame and to "done" of one view, and whether it reused the
+/// references of a view before.
+fn stream(ws: &mut Socket, seq: u64, v: &serde_json::Value) -> (f64, f64, bool) {
     let start = Instant::now();
     let req = serde_json::json!({"seq": seq, "view": v});
     ws.send(Message::Text(req.to_string().into())).unwrap();
-    let mut first = None;
+    let (mut first, mut reused) = (None, false);
     loop {
         match ws.read().unwrap() {
             Message::Binary(_) => {
@@ -59,8 +40,15 @@ fn stream(ws: &mut Socket, seq: u64, v: &serde_json::Value) -> (f64, f64) {
             Message::Text(t) => {
                 let m: serde_json::Value = serde_json::from_str(&t).unwrap();
                 assert_ne!(m["type"], "error", "{m}");
+                if m["type"] == "view" && m["seq"] == seq {
+                    reused = m["reused"] == true;
+                }
                 if m["type"] == "done" && m["seq"] == seq {
-                    return (first.unwrap_or(f64::NAN), start.elapsed().as_secs_f64());
+                    return (
+                        first.unwrap_or(f64::NAN),
+                        start.elapsed().as_secs_f64(),
+                        reused,
+                    );
                 }
             }
             _ => {}
@@ -101,8 +89,6 @@ fn main() {
         .nth(1)
         .and_then(|n| n.parse().ok())
         .unwrap_or(3);
-    let server = common::Server::start(&[]);
-    let url = server.addr.clone();
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
@@ -124,16 +110,23 @@ fn main() {
         let (center, radius, max_iter) = location(name);
         let (a, b) = (
             view(&center, &radius, max_iter),
-            view(&panned(&center, &radius, 0.1), &radius, max_iter),
+            view(&panned(&center, &radius, 0.1, W, H), &radius, max_iter),
         );
         let mut t: [Vec<f64>; 5] = Default::default();
         for _ in 0..rounds {
-            // A fresh connection per round: nothing of the previous round is reused.
-            let (mut ws, _) = tungstenite::connect(format!("ws://{url}/ws")).unwrap();
+            // A fresh server per round: the first visit reuses nothing, the pan reuses its
+            // references.
+            let server = common::Server::start(&[]);
+            let (mut ws, _) = tungstenite::connect(format!("ws://{}/ws", server.addr)).unwrap();
             seq += 1;
-            let (p, f) = stream(&mut ws, seq, &a);
+            let (p, f, first_reused) = stream(&mut ws, seq, &a);
             seq += 1;
-            let (pp, pf) = stream(&mut ws, seq, &b);
+            let (pp, pf, pan_reused) = stream(&mut ws, seq, &b);
+            assert!(
+                !first_reused && pan_reused,
+                "{name}: the pan reuses the references"
+            );
+            drop(server);
             let c = cli(&a);
             for (v, x) in t.iter_mut().zip([p, f, pp, pf, c]) {
                 v.push(x);
@@ -142,5 +135,4 @@ fn main() {
         let m: Vec<String> = t.into_iter().map(|v| format!("{:.3}", median(v))).collect();
         println!("| {name} | {} |", m.join(" | "));
     }
-    drop(server);
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 mod common;
 
-use common::{Server, location_view as location};
+use common::{Server, location_view as location, panned};
 
 /// HTTP for the tests: raw requests over a socket.
 trait Http {
@@ -465,17 +465,18 @@ fn malformed_bodies_and_frames_never_bring_the_server_down() {
     }
     let view = r#"{"seq": 3, "view": {"plane": "mandelbrot", "center": "0", "radius": "2", "width": 8, "height": 8}}"#;
     ws.send(tungstenite::Message::Text(view.into())).unwrap();
-    let frames = read_until_done(&mut ws, 3);
+    let (_, frames) = read_until_done(&mut ws, 3);
     assert!(!frames.is_empty());
     assert_eq!(server.request("GET", "/api/palettes", &[], b"").status, 200);
 }
 
-/// The binary frames of view `seq` until its "done" (frames of other views are skipped).
+/// The "view" message and the binary frames of view `seq` until its "done" (frames of other
+/// views are skipped).
 fn read_until_done(
     ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
     seq: u32,
-) -> Vec<(u32, u32, u32, Vec<f32>)> {
-    let mut frames = Vec::new();
+) -> (serde_json::Value, Vec<(u32, u32, u32, Vec<f32>)>) {
+    let (mut info, mut frames) = (serde_json::Value::Null, Vec::new());
     loop {
         match ws.read().unwrap() {
             tungstenite::Message::Binary(b) => {
@@ -492,14 +493,51 @@ fn read_until_done(
             }
             tungstenite::Message::Text(t) => {
                 let v: serde_json::Value = serde_json::from_str(&t).unwrap();
-                if v["seq"] == seq && v["type"] == "done" {
-                    return frames;
-                }
                 assert_ne!(v["type"], "error", "{v}");
+                if v["seq"] == seq && v["type"] == "view" {
+                    info = v;
+                } else if v["seq"] == seq && v["type"] == "done" {
+                    return (info, frames);
+                }
             }
             _ => {}
         }
     }
+}
+
+/// The fraction of pixels where a full pass's values and the API's NPY counts of the same view
+/// disagree: on whether the pixel escaped, or on its count (ν's whole part, or the count).
+fn frame_disagreement(npy: &[u8], values: &[f32], max_iter: u32) -> f64 {
+    let header = u16::from_le_bytes([npy[8], npy[9]]) as usize + 10;
+    let counts: Vec<u32> = npy[header..]
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(counts.len(), values.len());
+    let differ = counts
+        .iter()
+        .zip(values)
+        .filter(|&(&k, &v)| {
+            if k == max_iter || v.is_nan() {
+                (k == max_iter) != v.is_nan()
+            } else {
+                (v - k as f32).abs() > 1.0 + 1e-3 * k as f32
+            }
+        })
+        .count();
+    differ as f64 / counts.len() as f64
+}
+
+/// Sends view `seq` and reads it to the end.
+fn stream_view(
+    ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
+    seq: u32,
+    view: &serde_json::Value,
+) -> (serde_json::Value, Vec<(u32, u32, u32, Vec<f32>)>) {
+    let req = serde_json::json!({"seq": seq, "view": view});
+    ws.send(tungstenite::Message::Text(req.to_string().into()))
+        .unwrap();
+    read_until_done(ws, seq)
 }
 
 #[test]
@@ -508,31 +546,17 @@ fn the_stream_refines_to_the_api_counts_and_a_new_view_cancels_the_old() {
     let (mut ws, _) = tungstenite::connect(format!("ws://{}/ws", server.addr)).unwrap();
     let view = location("1e50", 96, 64);
     let npy = server.post("/api/render", &view.to_string()).body;
-    let req = serde_json::json!({"seq": 1, "view": view});
-    ws.send(tungstenite::Message::Text(req.to_string().into()))
-        .unwrap();
-    let frames = read_until_done(&mut ws, 1);
+    let (_, frames) = stream_view(&mut ws, 1, &view);
     let steps: Vec<u32> = frames.iter().map(|f| f.0).collect();
     assert_eq!(steps, [8, 4, 1], "coarse to fine");
     let (_, cols, rows, values) = frames.last().unwrap();
     assert_eq!((*cols, *rows), (96, 64));
-    // The last pass is the whole image: its values say exactly which pixels escaped, and the
-    // counts of those that did (ν's whole part or the count) agree with the API's NPY.
-    let header = u16::from_le_bytes([npy[8], npy[9]]) as usize + 10;
-    let counts: Vec<u32> = npy[header..]
-        .chunks_exact(4)
-        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-        .collect();
+    // The last pass is the whole image: its values say which pixels escaped and their counts
+    // (ν's whole part or the count), those of the API's NPY to the deep engine's tolerance
+    // (the stream's references are made to serve the next views too).
     let max_iter = view["max_iter"].as_u64().unwrap() as u32;
-    for (k, v) in counts.iter().zip(values) {
-        assert_eq!(*k == max_iter, v.is_nan(), "count {k}, value {v}");
-        if *k < max_iter {
-            assert!(
-                (v - *k as f32).abs() <= 1.0 + 1e-3 * *k as f32,
-                "count {k}, value {v}"
-            );
-        }
-    }
+    let rate = frame_disagreement(&npy, values, max_iter);
+    assert!(rate <= 0.005, "{:.2} % differ", 100.0 * rate);
     // A slow view (about a minute in direct MPFR), then a quick one: with one render slot,
     // the quick one can only run once the slow one has stopped.
     let slow = serde_json::json!({"seq": 2, "view": {
@@ -546,11 +570,44 @@ fn the_stream_refines_to_the_api_counts_and_a_new_view_cancels_the_old() {
     let start = Instant::now();
     ws.send(tungstenite::Message::Text(quick.to_string().into()))
         .unwrap();
-    let frames = read_until_done(&mut ws, 3);
+    let (_, frames) = read_until_done(&mut ws, 3);
     assert_eq!(frames.last().unwrap().0, 1);
     assert!(
         start.elapsed() < Duration::from_secs(20),
         "the quick view waited {:?} for the slow one",
         start.elapsed()
     );
+}
+
+#[test]
+fn pans_and_zooms_on_the_stream_reuse_the_references() {
+    // The reference orbit of the 1e50 view is 263 010 MPFR steps: a pan of 10 % of the width
+    // and a zoom in by 2 render on it, and agree with fresh renders of their own views.
+    let server = Server::start(&[]);
+    let (mut ws, _) = tungstenite::connect(format!("ws://{}/ws", server.addr)).unwrap();
+    let (w, h) = (96, 64);
+    let view = location("1e50", w, h);
+    let (info, _) = stream_view(&mut ws, 1, &view);
+    assert_eq!(info["reused"], false, "{info}");
+    let (center, radius) = (
+        view["center"].as_str().unwrap(),
+        view["radius"].as_str().unwrap(),
+    );
+    let mut pan = view.clone();
+    pan["center"] = panned(center, radius, 0.1, w, h).into();
+    let mut zoom = view.clone();
+    assert_eq!(radius, "2e-50");
+    zoom["radius"] = "1e-50".into();
+    let mut other = view.clone();
+    other["max_iter"] = (view["max_iter"].as_u64().unwrap() / 2).into();
+    let max_iter = view["max_iter"].as_u64().unwrap() as u32;
+    for (seq, next, reused) in [(2, &pan, true), (3, &zoom, true), (4, &other, false)] {
+        let (info, frames) = stream_view(&mut ws, seq, next);
+        assert_eq!(info["reused"], reused, "{info}");
+        if reused {
+            let npy = server.post("/api/render", &next.to_string()).body;
+            let rate = frame_disagreement(&npy, &frames.last().unwrap().3, max_iter);
+            assert!(rate <= 0.005, "view {seq}: {:.2} % differ", 100.0 * rate);
+        }
+    }
 }

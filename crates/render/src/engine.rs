@@ -135,7 +135,7 @@ pub enum Isa {
 }
 
 /// Options of the engine that do not change the counts' definition.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EngineOptions {
     pub transform: Transform,
     /// Recognise attracting cycles (on by default; off gives the plain loop, for comparison).

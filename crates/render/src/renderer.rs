@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 pub type RenderError = DeepError;
 
 /// How to render: the engine, its settings and the memory it may use.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderOptions {
     /// `Auto` picks `F64` where its counts can be trusted ([`View::f64_accurate`]) and `Bla`
     /// deeper.

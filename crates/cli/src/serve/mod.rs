@@ -9,6 +9,7 @@
 //! words. Renders run on blocking threads (and rayon inside the renderer), never on the async
 //! workers, and stop when their client goes away.
 
+mod cache;
 mod stream;
 
 use crate::args::UsageError;
@@ -119,6 +120,8 @@ pub struct AppState {
     max_renders: u32,
     /// `Host` headers that name this server; empty when listening on every address.
     hosts: Vec<String>,
+    /// The live views' references, for the next views to reuse.
+    references: cache::References,
 }
 
 pub fn run(a: &ServeArgs) -> Result<()> {
@@ -141,8 +144,10 @@ async fn serve(a: &ServeArgs) -> Result<()> {
             a.listen
         );
     }
+    let limits = Limits::new(a);
     let state = Arc::new(AppState {
-        limits: Limits::new(a),
+        references: cache::References::new(limits.memory),
+        limits,
         renders: Arc::new(Semaphore::new(a.max_renders as usize)),
         max_renders: a.max_renders,
         hosts: allowed_hosts(addr),

@@ -8,7 +8,7 @@ use crate::render_cmd::{Job, RunArgs};
 use axum::extract::State;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::response::Response;
-use jungck_render::{Outcome, Rect, RenderControl, RenderError, Renderer};
+use jungck_render::{Outcome, Rect, RenderControl, RenderError};
 use serde_json::json;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -96,7 +96,12 @@ fn start(
         Err(e) => return fail(e.0),
     };
     let cancel = Arc::new(AtomicBool::new(false));
-    let (flag, tx, slots) = (cancel.clone(), tx.clone(), state.renders.clone());
+    let (flag, tx, slots, state) = (
+        cancel.clone(),
+        tx.clone(),
+        state.renders.clone(),
+        state.clone(),
+    );
     tokio::spawn(async move {
         // Wait for a render slot; a view replaced meanwhile is dropped without rendering.
         let Ok(_slot) = slots.acquire_owned().await else {
@@ -105,13 +110,17 @@ fn start(
         if flag.load(Ordering::Relaxed) {
             return;
         }
-        let _ = tokio::task::spawn_blocking(move || stream_job(&job, &run, seq, &flag, &tx)).await;
+        let _ =
+            tokio::task::spawn_blocking(move || stream_job(&state, &job, &run, seq, &flag, &tx))
+                .await;
     });
     Some(cancel)
 }
 
-/// Renders `job` in passes, sending each pass as a frame, until done or cancelled.
+/// Renders `job` in passes, sending each pass as a frame, until done or cancelled; on kept
+/// references where they serve it.
 fn stream_job(
+    state: &AppState,
     job: &Job,
     run: &RunArgs,
     seq: u64,
@@ -122,8 +131,9 @@ fn stream_job(
     let send_error = |e: String| {
         let _ = tx.send(text(json!({"type": "error", "seq": seq, "error": e})));
     };
-    let renderer = match Renderer::new(&job.spec, &run.render_options(), Some(cancel)) {
-        Ok(r) => r,
+    let asked = run.render_options();
+    let (renderer, reused) = match state.references.renderer(&job.spec, &asked, Some(cancel)) {
+        Ok(p) => (p.renderer, p.reused),
         Err(RenderError::Cancelled) => return,
         Err(e) => return send_error(e.to_string()),
     };
@@ -138,6 +148,7 @@ fn stream_job(
         "max_iter": job.spec.max_iter,
         "engine": renderer.engine().name(),
         "bits": renderer.bits(),
+        "reused": reused,
         "caption": v.caption(),
         "prepare_ms": started.elapsed().as_secs_f64() * 1e3,
     })));

@@ -3,6 +3,9 @@
 
 #![allow(dead_code)] // (not every includer uses every item)
 
+use jungck_core::decimal::ComplexDecimal;
+use jungck_core::real::Real;
+use jungck_mpfr::Mpfr;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -75,4 +78,22 @@ pub fn location_view(name: &str, w: u32, h: u32) -> serde_json::Value {
         "plane": "mandelbrot", "scheme": "picard", "alpha": "1", "beta": "1",
         "center": center, "radius": radius, "width": w, "height": h, "max_iter": max_iter,
     })
+}
+
+/// `center` moved right by `fraction` of the width of a `w`×`h` image of half-height `radius`,
+/// in MPFR (every digit kept).
+pub fn panned(center: &str, radius: &str, fraction: f64, w: u32, h: u32) -> String {
+    let c: ComplexDecimal = center.parse().unwrap();
+    let r = radius.parse().unwrap();
+    let bits = 4000u32;
+    let mut re = Mpfr::from_decimal(&c.re, &bits);
+    let mut d = Mpfr::from_decimal(&r, &bits);
+    d.mul_assign(&Mpfr::from_f64(
+        2.0 * fraction * f64::from(w) / f64::from(h),
+        &bits,
+    ));
+    re.add_assign(&d);
+    let im = c.im.to_string();
+    let sign = if im.starts_with('-') { "" } else { "+" };
+    format!("{}{sign}{im}i", re.to_sci(1200))
 }

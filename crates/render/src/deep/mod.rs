@@ -121,7 +121,7 @@ impl std::str::FromStr for Engine {
 }
 
 /// Settings of the deep engines that do not change what the counts mean.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DeepOptions {
     /// MPFR bits of the references (or of every pixel for `Mpfr`); automatic from the radius
     /// when `None`. A value below what the view needs is refused.
@@ -142,8 +142,10 @@ pub struct DeepOptions {
     pub settle: bool,
     /// Mandelbrot views: the disc of pixel `c`s the BLA tables, settle tubes and series start
     /// are made for, as a multiple (at least 1) of the one the view needs, so that pans and
-    /// zooms out within it can reuse the references ([`crate::Renderer::reach`]). Above 1 the
-    /// counts are the same, the jumps a little shorter.
+    /// zooms out within it can reuse the references ([`crate::Renderer::reuse`]); Julia
+    /// views: the disc of the series start, likewise. Above 1 the jumps are a little shorter
+    /// and the series start a little earlier, and the counts agree with the margin-1 render
+    /// to the engine's tolerance (not always bit for bit).
     pub disc_margin: f64,
 }
 
