@@ -1,7 +1,8 @@
 // The explorer in headless Chromium: open the page, wait for the first full frame, wheel-zoom
 // twice, and check that the URL changed, that the canvas is not blank, that the centre the page
-// shows is the one the server rendered, and that the page raised no error; then save a
-// screenshot. Usage: node explorer.mjs URL SCREENSHOT.png
+// shows is the one the server rendered, that colours change without a render, that the Julia
+// preview draws, that a pinch zooms, that "Save PNG" downloads a PNG, and that the page raised
+// no error; then save a screenshot. Usage: node explorer.mjs URL SCREENSHOT.png
 import { chromium } from "playwright-core";
 
 const [url, shot] = process.argv.slice(2);
@@ -67,6 +68,29 @@ try {
     for (let i = 0; i < d.length; i += 4 * 13) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
     return seen.size >= 8;
   }, null, { timeout: 30000 }).catch(() => fail("the Julia preview stayed blank"));
+  // Two fingers pinching apart zoom in about their midpoint: the radius halves.
+  await page.evaluate(() => {
+    const v = document.getElementById("view"), r = v.getBoundingClientRect();
+    const t = (id, x, y) => new Touch({ identifier: id, target: v, clientX: r.left + x, clientY: r.top + y });
+    const fire = (type, touches) => v.dispatchEvent(new TouchEvent(type,
+      { touches, targetTouches: touches, changedTouches: touches, bubbles: true, cancelable: true }));
+    fire("touchstart", [t(1, 300, 250), t(2, 400, 250)]);
+    fire("touchmove", [t(1, 250, 250), t(2, 450, 250)]);
+    fire("touchend", []);
+  });
+  await settled();
+  const pinched = await page.evaluate(() => location.hash);
+  if (!pinched.includes("radius=0.1875")) fail("a pinch to twice the span should halve the radius: " + pinched);
+  // "Save PNG" renders on the server, with a progress bar, and downloads a PNG.
+  await page.selectOption("#palette", "classic");
+  await page.locator("#palette").dispatchEvent("change");
+  await page.fill("#savesize", "320x200");
+  const download = page.waitForEvent("download", { timeout: 60000 });
+  await page.click("#save");
+  const file = await (await download).path();
+  const { readFileSync } = await import("node:fs");
+  const png = readFileSync(file);
+  if (png.subarray(1, 4).toString() !== "PNG") fail("the saved file is not a PNG");
   if (errors.length) fail("page errors: " + errors.join("; "));
   await page.screenshot({ path: shot });
   console.log(JSON.stringify({ before, after, colours, centre: shown }));

@@ -611,3 +611,60 @@ fn pans_and_zooms_on_the_stream_reuse_the_references() {
         }
     }
 }
+
+#[test]
+fn an_api_render_reports_its_progress_by_token() {
+    let server = Server::start(&[]);
+    // Direct MPFR at 100x75: seconds, in batches of rows.
+    let body = r#"{"plane": "mandelbrot", "engine": "mpfr", "center": "-0.75", "radius": "1.5",
+        "width": 100, "height": 75, "max_iter": 3000}"#;
+    let seen = std::thread::scope(|s| {
+        let render = s.spawn(|| server.post("/api/render.png?progress=save-1", body));
+        let mut seen = Vec::new();
+        while !render.is_finished() {
+            let r = server.request("GET", "/api/progress?token=save-1", &[], b"");
+            if r.status == 200 {
+                let v: serde_json::Value = serde_json::from_slice(&r.body).unwrap();
+                seen.push((v["done"].as_u64().unwrap(), v["total"].as_u64().unwrap()));
+            } else {
+                assert_eq!(r.status, 404, "{}", r.text());
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let png = render.join().unwrap();
+        assert_eq!(png.status, 200, "{}", png.text());
+        assert_eq!(&png.body[1..4], b"PNG");
+        seen
+    });
+    // Rows done grow to the height, and some were seen part way.
+    assert!(seen.windows(2).all(|w| w[0].0 <= w[1].0), "{seen:?}");
+    assert!(
+        seen.iter()
+            .all(|&(d, t)| t == 75 && d <= t || (d, t) == (0, 0)),
+        "{seen:?}"
+    );
+    assert!(seen.iter().any(|&(d, t)| 0 < d && d < t), "{seen:?}");
+    // Gone once the render is done; malformed tokens and queries are refused.
+    let gone = server.request("GET", "/api/progress?token=save-1", &[], b"");
+    assert_eq!(gone.status, 404);
+    assert!(gone.error().contains("save-1"), "{}", gone.error());
+    for (path, words) in [
+        ("/api/progress", "lacks ?token="),
+        ("/api/progress?token=a%20b", "progress token is 1 to 64"),
+        ("/api/progress?progress=x", "unknown query parameter"),
+    ] {
+        let r = server.request("GET", path, &[], b"");
+        assert_eq!(r.status, 400, "{path}");
+        assert!(r.error().contains(words), "{path}: {}", r.error());
+    }
+    let r = server.post(&format!("/api/render?progress={}", "x".repeat(65)), body);
+    assert_eq!(r.status, 400);
+    assert!(r.error().contains("1 to 64"), "{}", r.error());
+    let r = server.post("/api/render?width=3", body);
+    assert_eq!(r.status, 400);
+    assert!(
+        r.error().contains("unknown query parameter"),
+        "{}",
+        r.error()
+    );
+}

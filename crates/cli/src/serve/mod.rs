@@ -18,6 +18,7 @@ use anyhow::{Context, Result};
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::Uri;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
@@ -26,9 +27,10 @@ use clap::Args;
 use jungck_render::npy::npy_u32;
 use jungck_render::view::default_memory_limit;
 use jungck_render::{Counts, Partial, RenderControl, Renderer};
+use std::collections::HashMap;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tokio::sync::Semaphore;
 
 /// `jungck serve`.
@@ -122,6 +124,55 @@ pub struct AppState {
     hosts: Vec<String>,
     /// The live views' references, for the next views to reuse.
     references: cache::References,
+    /// Rows done and rows in all of the API renders that asked for progress, by token.
+    progress: std::sync::Mutex<HashMap<String, Arc<Progress>>>,
+}
+
+/// How far an API render is: rows done of rows (0 of 0 while it is prepared).
+#[derive(Default)]
+struct Progress {
+    done: AtomicU64,
+    total: AtomicU64,
+}
+
+/// Removes a render's progress entry when it ends, however it ends.
+struct Unlisted<'a>(&'a AppState, String);
+
+impl Drop for Unlisted<'_> {
+    fn drop(&mut self) {
+        let mut map = self.0.progress.lock().unwrap_or_else(|e| e.into_inner());
+        map.remove(&self.1);
+    }
+}
+
+/// The progress token of a request's query (`?KEY=TOKEN`), checked: the only query key the
+/// renders (`progress`) and the progress report (`token`) take.
+fn progress_token(uri: &Uri, key: &str) -> Result<Option<String>, UsageError> {
+    let mut token = None;
+    for pair in uri
+        .query()
+        .unwrap_or("")
+        .split('&')
+        .filter(|p| !p.is_empty())
+    {
+        let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
+        match k {
+            k if k == key && valid_token(v) => token = Some(v.to_string()),
+            k if k == key => {
+                return Err(UsageError(format!(
+                    "{k} = {v:?}: a progress token is 1 to 64 letters, digits, '-' or '_'"
+                )));
+            }
+            _ => return Err(UsageError(format!("unknown query parameter {k:?}"))),
+        }
+    }
+    Ok(token)
+}
+
+fn valid_token(t: &str) -> bool {
+    (1..=64).contains(&t.len())
+        && t.bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
 pub fn run(a: &ServeArgs) -> Result<()> {
@@ -147,6 +198,7 @@ async fn serve(a: &ServeArgs) -> Result<()> {
     let limits = Limits::new(a);
     let state = Arc::new(AppState {
         references: cache::References::new(limits.memory),
+        progress: Default::default(),
         limits,
         renders: Arc::new(Semaphore::new(a.max_renders as usize)),
         max_renders: a.max_renders,
@@ -179,6 +231,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/favicon.ico", get(|| async { StatusCode::NO_CONTENT }))
         .route("/api/render", post(render_npy))
         .route("/api/render.png", post(render_png))
+        .route("/api/progress", get(progress))
         .route("/api/nucleus", post(nucleus))
         .route("/ws", get(stream::upgrade))
         .layer(DefaultBodyLimit::max(body_limit))
@@ -344,8 +397,14 @@ impl IntoResponse for Refusal {
     }
 }
 
-/// Parses `body`, takes a render slot and renders the whole image on a blocking thread.
-async fn render_request(state: &AppState, body: &Bytes) -> Result<(Job, Counts), Refusal> {
+/// Parses `body`, takes a render slot and renders the whole image on a blocking thread; with
+/// `?progress=TOKEN`, `GET /api/progress?token=TOKEN` says how far it is meanwhile.
+async fn render_request(
+    state: &Arc<AppState>,
+    uri: &Uri,
+    body: &Bytes,
+) -> Result<(Job, Counts), Refusal> {
+    let token = progress_token(uri, "progress").map_err(Refusal::Usage)?;
     let v: serde_json::Value = serde_json::from_slice(body)
         .map_err(|e| Refusal::Usage(UsageError(format!("the request is not valid JSON: {e}"))))?;
     let (job, run) = parse_request(&v, &state.limits).map_err(Refusal::Usage)?;
@@ -353,23 +412,73 @@ async fn render_request(state: &AppState, body: &Bytes) -> Result<(Job, Counts),
         .renders
         .try_acquire()
         .map_err(|_| Refusal::Busy(state.max_renders))?;
+    // (Listed only while a slot is held: at most --max-renders entries.)
+    let progress = Arc::new(Progress::default());
+    let _listed = match token {
+        Some(t) => {
+            let mut map = state.progress.lock().unwrap_or_else(|e| e.into_inner());
+            if map.contains_key(&t) {
+                return Err(Refusal::Usage(UsageError(format!(
+                    "progress = {t:?} is the token of a render still running; take another"
+                ))));
+            }
+            map.insert(t.clone(), progress.clone());
+            Some(Unlisted(state, t))
+        }
+        None => None,
+    };
     let cancel = Arc::new(AtomicBool::new(false));
     let _guard = CancelOnDrop(cancel.clone());
     let task = tokio::task::spawn_blocking(move || -> Result<(Job, Counts), Refusal> {
-        let counts = render_whole(&job, &run, &cancel)?;
+        let counts = render_whole(&job, &run, &cancel, &progress)?;
         Ok((job, counts))
     });
     task.await
         .map_err(|e| Refusal::Failed(format!("the render stopped: {e}")))?
 }
 
+/// `GET /api/progress?token=TOKEN`: `{"done", "total"}` rows of the API render with that
+/// progress token (`total` 0 while it is prepared); 404 when none runs.
+async fn progress(State(state): State<Arc<AppState>>, uri: Uri) -> Response {
+    let token = match progress_token(&uri, "token") {
+        Ok(Some(t)) => t,
+        Ok(None) => return error(StatusCode::BAD_REQUEST, "the request lacks ?token="),
+        Err(e) => return error(StatusCode::BAD_REQUEST, &e.0),
+    };
+    let map = state.progress.lock().unwrap_or_else(|e| e.into_inner());
+    match map.get(&token) {
+        Some(p) => axum::Json(serde_json::json!({
+            "done": p.done.load(Ordering::Relaxed),
+            "total": p.total.load(Ordering::Relaxed),
+        }))
+        .into_response(),
+        None => error(
+            StatusCode::NOT_FOUND,
+            &format!("no render with progress token {token:?} is running"),
+        ),
+    }
+}
+
 /// The counts of `job` as the CLI renders them (the same renderer, options and batches).
-fn render_whole(job: &Job, run: &RunArgs, cancel: &AtomicBool) -> Result<Counts, Refusal> {
+fn render_whole(
+    job: &Job,
+    run: &RunArgs,
+    cancel: &AtomicBool,
+    progress: &Progress,
+) -> Result<Counts, Refusal> {
     let usage = |e: jungck_render::RenderError| Refusal::Usage(UsageError(e.to_string()));
     let renderer = Renderer::new(&job.spec, &run.render_options(), Some(cancel)).map_err(usage)?;
     let mut partial = Partial::new_unchecked(&job.spec);
+    let rows = |done: usize, total: usize| {
+        progress.total.store(total as u64, Ordering::Relaxed);
+        progress.done.store(done as u64, Ordering::Relaxed);
+    };
+    progress
+        .total
+        .store(u64::from(job.spec.view.height), Ordering::Relaxed);
     let ctl = RenderControl {
         cancel: Some(cancel),
+        progress: Some(&rows),
         ..RenderControl::default()
     };
     if !renderer.render_into(&mut partial, &ctl).map_err(usage)? {
@@ -387,8 +496,8 @@ fn octets(content_type: &'static str, bytes: Vec<u8>) -> Response {
 }
 
 /// `POST /api/render`: the NPY `<u4` counts, byte for byte those of `--counts`.
-async fn render_npy(State(state): State<Arc<AppState>>, body: Bytes) -> Response {
-    match render_request(&state, &body).await {
+async fn render_npy(State(state): State<Arc<AppState>>, uri: Uri, body: Bytes) -> Response {
+    match render_request(&state, &uri, &body).await {
         Ok((_, c)) => octets(
             "application/octet-stream",
             npy_u32(&c.counts, c.height, c.width),
@@ -398,8 +507,8 @@ async fn render_npy(State(state): State<Arc<AppState>>, body: Bytes) -> Response
 }
 
 /// `POST /api/render.png`: the PNG `--out` writes, parameters included.
-async fn render_png(State(state): State<Arc<AppState>>, body: Bytes) -> Response {
-    match render_request(&state, &body).await {
+async fn render_png(State(state): State<Arc<AppState>>, uri: Uri, body: Bytes) -> Response {
+    match render_request(&state, &uri, &body).await {
         Ok((job, c)) => match encode_job(&job, &c) {
             Ok(png) => {
                 let mut r = octets("image/png", png);
