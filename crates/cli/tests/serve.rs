@@ -470,12 +470,13 @@ fn malformed_bodies_and_frames_never_bring_the_server_down() {
     assert_eq!(server.request("GET", "/api/palettes", &[], b"").status, 200);
 }
 
+/// A pass of the stream: step, cols, rows and the values.
+type Frame = (u32, u32, u32, Vec<f32>);
+type Socket = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>;
+
 /// The "view" message and the binary frames of view `seq` until its "done" (frames of other
 /// views are skipped).
-fn read_until_done(
-    ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
-    seq: u32,
-) -> (serde_json::Value, Vec<(u32, u32, u32, Vec<f32>)>) {
+fn read_until_done(ws: &mut Socket, seq: u32) -> (serde_json::Value, Vec<Frame>) {
     let (mut info, mut frames) = (serde_json::Value::Null, Vec::new());
     loop {
         match ws.read().unwrap() {
@@ -530,10 +531,10 @@ fn frame_disagreement(npy: &[u8], values: &[f32], max_iter: u32) -> f64 {
 
 /// Sends view `seq` and reads it to the end.
 fn stream_view(
-    ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
+    ws: &mut Socket,
     seq: u32,
     view: &serde_json::Value,
-) -> (serde_json::Value, Vec<(u32, u32, u32, Vec<f32>)>) {
+) -> (serde_json::Value, Vec<Frame>) {
     let req = serde_json::json!({"seq": seq, "view": view});
     ws.send(tungstenite::Message::Text(req.to_string().into()))
         .unwrap();
