@@ -388,11 +388,9 @@ pub(super) fn f64_machine(spec: &RenderSpec, c: (f64, f64)) -> Machine<f64> {
 /// A pixel's starting state.
 pub(super) fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixel {
     let off = p.offset(row, col);
-    // The offset from the references' origin (zero shift: the view they were made for).
+    // The offset from the references' origin (`Fx` subtracts a zero shift exactly).
     let mut from_origin = off;
-    if !(p.shift.re.is_zero() && p.shift.im.is_zero()) {
-        from_origin.sub_assign(&p.shift);
-    }
+    from_origin.sub_assign(&p.shift);
     let (delta, dc) = if p.mandelbrot {
         (Cx::new(Fx::ZERO, Fx::ZERO), from_origin)
     } else {
