@@ -692,6 +692,18 @@ fn pans_and_zooms_reuse_the_references_and_match_mpfr() {
             .unwrap()
             .is_none()
     );
+    // Past the disc below f64's range (where the disc and the reach are 0 in f64): a pan by
+    // a hundred radii at 3e-320 and at 1e-400.
+    for radius in ["3e-320", "1e-400"] {
+        let mut s = ishikawa.clone();
+        s.view.radius = radius.parse().unwrap();
+        let wide = tuned(Engine::Bla, |d| d.disc_margin = 2.0);
+        let r = prepare(&s, wide, LIMIT).unwrap();
+        let near = r.reuse(&moved(&s, 0.1, 0.0, 1.0)).unwrap();
+        assert!(near.is_some(), "{radius}");
+        let far = r.reuse(&moved(&s, 100.0, 0.0, 1.0)).unwrap();
+        assert!(far.is_none(), "{radius}");
+    }
     let mut other = picard.clone();
     other.max_iter += 1;
     assert!(tight.reuse(&other).unwrap().is_none());

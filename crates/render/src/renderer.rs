@@ -10,9 +10,7 @@
 
 use crate::deep::{DeepError, DeepOptions, DeepStats, Engine, Prepared};
 use crate::engine::{Counts, EngineOptions, Kernel, KernelChoice, Partial, RenderControl};
-use crate::view::{Plane, RenderSpec, View, ViewError, default_memory_limit};
-use jungck_core::real::Real;
-use jungck_mpfr::Mpfr;
+use crate::view::{RenderSpec, View, ViewError, default_memory_limit};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// Why a render was refused or could not finish. Every message names the parameter to change.
@@ -333,21 +331,8 @@ impl Renderer {
         if crate::deep::bits_needed(other) > u64::from(p.bits()) {
             return no("the view needs more precision than the references have");
         }
-        if matches!(other.plane, Plane::Mandelbrot { .. }) {
-            // |c − c_ref| ≤ |centre − c_ref| + half the diagonal + a pixel, for every pixel.
-            let bits = p.bits();
-            let centre = jungck_core::complex::Cx::<Mpfr>::from_decimal(&other.view.center, &bits);
-            let mut d = p.reference_c().clone();
-            d.sub_assign(&centre);
-            let far = d.to_f64();
-            let radius = Mpfr::from_decimal(&other.view.radius, &bits).to_f64();
-            let step = 2.0 * radius / f64::from(other.view.height);
-            let reach = far.0.hypot(far.1) + step * other.view.half_diagonal_pixels();
-            // (A NaN reach, from a view past f64's range, is outside too.)
-            let inside = reach * (1.0 + 1e-9) <= p.dc_max();
-            if !inside {
-                return no("the view's pixels leave the disc of c the references were made for");
-            }
+        if !p.serves(other) {
+            return no("the view's pixels leave the disc of c the references were made for");
         }
         Reach::References
     }
@@ -448,8 +433,10 @@ impl std::fmt::Display for RenderStats {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::test_spec;
+    use crate::view::{Plane, test_spec};
     use jungck_core::SchemeKind;
+    use jungck_core::real::Real;
+    use jungck_mpfr::Mpfr;
 
     /// The 1e14 benchmark view's centre, at 1e-13 (BLA) and 1e-3 (f64), 40×24.
     fn views() -> [RenderSpec; 2] {

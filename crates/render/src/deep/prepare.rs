@@ -54,6 +54,10 @@ pub(crate) struct Shared {
     /// The references' origin in MPFR: their `c` for Mandelbrot views, the main reference's
     /// start for Julia views.
     pub(super) origin: Cx<Mpfr>,
+    /// Mandelbrot views: the largest offset of a pixel's `c` from the origin that the tables
+    /// and settle tubes hold for (with a relative 1e-9 to spare); in `Fx`, which holds it at
+    /// any depth (zero for Julia views).
+    pub(super) disc: Fx,
     /// The series start of the main reference and the largest offset from the origin it holds
     /// for.
     pub(super) common: Option<(CommonStart, Fx)>,
@@ -262,6 +266,11 @@ impl Prepared {
                 critical,
                 main_is_critical,
                 origin,
+                disc: {
+                    let mut d = dc_max;
+                    d.mul_assign(&Fx::from(1.0 + 1e-9));
+                    d
+                },
                 common,
                 memory_limit,
             }),
@@ -277,34 +286,12 @@ impl Prepared {
         let sh = &self.shared;
         spec.view.validate_common(sh.memory_limit)?;
         let bits = self.bits;
-        let mp = |z: &ComplexDecimal| Cx::<Mpfr>::from_decimal(z, &bits);
-        let center = mp(&spec.view.center);
-        let c = match &spec.plane {
-            Plane::Julia { .. } => self.c.clone(),
-            Plane::Mandelbrot { .. } => center.clone(),
-        };
-        let radius = Mpfr::from_decimal(&spec.view.radius, &bits);
-        let mut step = radius.0 * 2u32;
-        step /= spec.view.height;
-        let step = to_fx(&Mpfr(step));
-        let mut d = sh.origin.clone();
-        d.sub_assign(&center);
-        let shift = Cx::new(to_fx(&d.re), to_fx(&d.im));
-        // The largest offset of a pixel from the origin: |shift| + half the diagonal + a pixel.
-        let mut reach = step;
-        reach.mul_assign(&Fx::from(spec.view.half_diagonal_pixels()));
-        let mut far = Fx::ZERO;
-        shift.abs_into(&mut far);
-        reach.add_assign(&far);
-        let within = |limit: f64| {
-            let r = reach.to_f64();
-            r.is_finite() && r * (1.0 + 1e-9) <= limit
-        };
-        if self.mandelbrot && !within(sh.maker.dc_max) {
+        let at = self.placement(spec);
+        if self.mandelbrot && !at.within(&sh.disc) {
             return Ok(None);
         }
         let common = match &sh.common {
-            Some((cs, t)) if within(t.to_f64()) => Some(cs.clone()),
+            Some((cs, t)) if at.within(t) => Some(cs.clone()),
             _ => match sh.refs.first().and_then(|r| r.get()) {
                 Some(main) => common_start_for(
                     spec,
@@ -313,10 +300,20 @@ impl Prepared {
                     &sh.maker,
                     &sh.critical,
                     &main.orbit,
-                    reach,
+                    at.reach,
                 ),
                 None => None,
             },
+        };
+        let Placement {
+            center,
+            step,
+            shift,
+            ..
+        } = at;
+        let c = match &spec.plane {
+            Plane::Julia { .. } => self.c.clone(),
+            Plane::Mandelbrot { .. } => center.clone(),
         };
         let stats = DeepStats {
             bits,
@@ -341,6 +338,36 @@ impl Prepared {
             totals: Totals::default(),
             shared: sh.clone(),
         }))
+    }
+
+    /// Where `spec`'s view lies on these references, in `Fx` (so at any depth).
+    fn placement(&self, spec: &RenderSpec) -> Placement {
+        let bits = self.bits;
+        let center = Cx::<Mpfr>::from_decimal(&spec.view.center, &bits);
+        let radius = Mpfr::from_decimal(&spec.view.radius, &bits);
+        let mut step = radius.0 * 2u32;
+        step /= spec.view.height;
+        let step = to_fx(&Mpfr(step));
+        let mut d = self.shared.origin.clone();
+        d.sub_assign(&center);
+        let shift = Cx::new(to_fx(&d.re), to_fx(&d.im));
+        let mut reach = step;
+        reach.mul_assign(&Fx::from(spec.view.half_diagonal_pixels()));
+        let mut far = Fx::ZERO;
+        shift.abs_into(&mut far);
+        reach.add_assign(&far);
+        Placement {
+            center,
+            step,
+            shift,
+            reach,
+        }
+    }
+
+    /// Whether every pixel of `spec` (a valid view) lies in the disc of `c` the references'
+    /// tables and settle tubes were made for; every Julia view does.
+    pub(crate) fn serves(&self, spec: &RenderSpec) -> bool {
+        !self.mandelbrot || self.placement(spec).within(&self.shared.disc)
     }
 
     /// Reference `i` (0 the main one, `i ≥ 1` the one from critical point `i − 1`) where it
@@ -479,18 +506,6 @@ impl Prepared {
         Arc::ptr_eq(&self.shared, &other.shared)
     }
 
-    /// `c` of the references (the nucleus near the centre of a Mandelbrot view, the view's
-    /// `c` otherwise).
-    pub(crate) fn reference_c(&self) -> &Cx<Mpfr> {
-        &self.shared.maker.c
-    }
-
-    /// The largest `|Δc|` of a pixel from [`Prepared::reference_c`] that the tables and
-    /// settle tubes hold for (0 for Julia views).
-    pub(crate) fn dc_max(&self) -> f64 {
-        self.shared.maker.dc_max
-    }
-
     /// The count of pixel `(row, col)` in direct MPFR (the `mpfr` engine's pixel).
     pub fn mpfr_count(&self, row: u32, col: u32) -> u32 {
         struct One<'a>(&'a Prepared, u32, u32);
@@ -590,6 +605,27 @@ fn nucleus_reference(
     } else {
         at_centre(orbit(c, spec.max_iter)?)
     })
+}
+
+/// Where a view lies on a preparation's references.
+struct Placement {
+    /// The view's centre, at the references' precision.
+    center: Cx<Mpfr>,
+    /// Pixel spacing `2r/H`.
+    step: Fx,
+    /// The references' origin minus the centre.
+    shift: Cx<Fx>,
+    /// The largest offset of a pixel from the origin: |shift| + half the diagonal + a pixel.
+    reach: Fx,
+}
+
+impl Placement {
+    /// Whether `reach` is within `limit`, with a relative 1e-9 to spare.
+    fn within(&self, limit: &Fx) -> bool {
+        let mut r = self.reach;
+        r.mul_assign(&Fx::from(1.0 + 1e-9));
+        r <= *limit
+    }
 }
 
 /// The common start of every pixel whose offset from the origin is at most `t` (a series
