@@ -469,13 +469,11 @@ fn render_whole(
     let usage = |e: jungck_render::RenderError| Refusal::Usage(UsageError(e.to_string()));
     let renderer = Renderer::new(&job.spec, &run.render_options(), Some(cancel)).map_err(usage)?;
     let mut partial = Partial::new_unchecked(&job.spec);
-    let rows = |done: usize, total: usize| {
-        progress.total.store(total as u64, Ordering::Relaxed);
-        progress.done.store(done as u64, Ordering::Relaxed);
-    };
+    // (A fresh render's rows to do are all of them.)
     progress
         .total
         .store(u64::from(job.spec.view.height), Ordering::Relaxed);
+    let rows = |done: usize, _total: usize| progress.done.store(done as u64, Ordering::Relaxed);
     let ctl = RenderControl {
         cancel: Some(cancel),
         progress: Some(&rows),
