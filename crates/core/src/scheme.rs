@@ -424,6 +424,12 @@ impl<R: Real> Machine<R> {
         self.regs[X as usize].set(x);
     }
 
+    /// Any register's value (the derivative of `T` reads its input, `perturb::Deriv`).
+    #[inline(always)]
+    pub fn reg(&self, r: Reg) -> &Cx<R> {
+        &self.regs[r as usize]
+    }
+
     /// The intermediate stage `i` (0 = `y`, 1 = `z`) of the last step.
     #[inline(always)]
     pub fn stage(&self, i: usize) -> &Cx<R> {

@@ -16,6 +16,7 @@
 
 mod coefs;
 mod delta;
+mod deriv;
 mod nucleus;
 mod table;
 #[cfg(test)]
@@ -23,6 +24,7 @@ mod tests;
 
 pub use coefs::*;
 pub use delta::*;
+pub use deriv::*;
 pub use nucleus::*;
 pub use table::*;
 

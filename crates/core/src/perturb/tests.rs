@@ -472,3 +472,115 @@ fn merged_entries_know_the_largest_orbit_point_they_skip() {
     assert!(top.x2_max < BlaTable::jump_guard(top.x2_max * 1.01, 1e-10));
     assert!(top.x2_max >= BlaTable::jump_guard(top.x2_max * (1.0 + 1e-12), 1e-10));
 }
+
+/// The derivative registers against dual numbers run through the value machine, for every
+/// scheme, degree and plane, beside a value machine and beside a delta machine.
+#[test]
+fn derivative_registers_agree_with_dual_numbers() {
+    use crate::dual::{Dual, derivative, seed};
+    struct Run<'a> {
+        p: &'a SchemeParams,
+        mandelbrot: bool,
+    }
+    impl WithScheme for Run<'_> {
+        type Output = ();
+        fn run<S: Scheme>(self) {
+            let (p, mb) = (self.p, self.mandelbrot);
+            let (c, x0) = (Cx::new(-0.2, 0.1), Cx::new(0.05, -0.1));
+            // Truth: the orbit on duals seeded in the pixel's parameter.
+            let mut dm = Machine::<Dual<f64>>::new(p, &seed(&c, mb), &());
+            dm.set_x(&seed(&x0, !mb));
+            // Beside the value machine.
+            let e = Cx::new(if mb { 1.0 } else { 0.0 }, 0.0);
+            let mut vm = Machine::<f64>::new(p, &c, &());
+            vm.set_x(&x0);
+            let mut dv = Deriv::new(p, &e, &());
+            dv.set(&Cx::new(if mb { 0.0 } else { 1.0 }, 0.0));
+            // Beside a delta machine against an orbit offset by a small delta.
+            let (dc, dx) = (Cx::new(1e-6, -2e-6), Cx::new(3e-6, 1e-6));
+            let (mut cr, mut xr) = (c, x0);
+            if mb {
+                cr.sub_assign(&dc);
+            } else {
+                xr.sub_assign(&dx);
+            }
+            let refs = reference(p, (cr.re, cr.im), (xr.re, xr.im), 8);
+            let zero = Cx::new(0.0, 0.0);
+            let mut pm = DeltaMachine::new(p, if mb { &dc } else { &zero }, &());
+            pm.set_delta(if mb { &zero } else { &dx });
+            let mut pv = dv.clone();
+            for r in &refs {
+                dm.step::<S>();
+                dv.step_values::<S>(&mut vm);
+                pv.step_delta::<S>(&mut pm, r);
+                let want = derivative(dm.x());
+                for (got, what) in [(dv.get(), "value"), (pv.get(), "delta")] {
+                    let err = ((got.re - want.re).powi(2) + (got.im - want.im).powi(2)).sqrt();
+                    let scale = (want.re.powi(2) + want.im.powi(2)).sqrt();
+                    assert!(
+                        err <= 1e-9 * scale.max(1.0),
+                        "{:?} n={} mandelbrot={mb} beside the {what} machine: {got:?} vs {want:?}",
+                        p.kind,
+                        p.n
+                    );
+                }
+            }
+        }
+    }
+    for kind in SchemeKind::ALL {
+        for n in [2, 3, 4] {
+            let mut p = params(kind, n);
+            if kind == SchemeKind::JungckIshikawa {
+                p.s = crate::decimal::ComplexDecimal::new(
+                    "1.1".parse().unwrap(),
+                    "0.2".parse().unwrap(),
+                );
+                p.t = crate::decimal::ComplexDecimal::new(
+                    "0.1".parse().unwrap(),
+                    "-0.05".parse().unwrap(),
+                );
+            }
+            for mandelbrot in [true, false] {
+                dispatch(kind, Run { p: &p, mandelbrot });
+            }
+        }
+    }
+}
+
+/// A BLA jump's derivative is the derivative of the jump: against central differences of
+/// [`quad_step`] in the pixel's parameter.
+#[test]
+fn jump_derivative_is_the_derivative_of_the_jump() {
+    let z = |a: f64, b: f64| Cx::new(a, b);
+    let k = Coefs {
+        a: z(1.5, -0.3),
+        b: z(0.7, 0.2),
+        aa: z(-0.4, 0.9),
+        ab: z(0.3, 0.1),
+        bb: z(0.05, -0.2),
+    };
+    for mandelbrot in [true, false] {
+        // δ and Δc as functions of p: δ = δ₀ + D·p, Δc = Δc₀ + e·p.
+        let (d0, c0) = (z(0.02, -0.01), z(-0.015, 0.03));
+        let dd = z(0.8, 0.4);
+        let e = if mandelbrot { z(1.0, 0.0) } else { z(0.0, 0.0) };
+        let at = |p: f64| {
+            let mut d = d0;
+            d.add_scaled(&p, &dd);
+            let mut c = c0;
+            c.add_scaled(&p, &e);
+            quad_step(&k, &mut d, &c);
+            d
+        };
+        let h = 1e-6;
+        let (mut fd, lo) = (at(h), at(-h));
+        fd.sub_assign(&lo);
+        fd.scale_assign(&(0.5 / h));
+        let mut got = dd;
+        quad_step_deriv(&k, &d0, &c0, &mut got, &e);
+        assert!(
+            (got.re - fd.re).abs() < 1e-8 && (got.im - fd.im).abs() < 1e-8,
+            "{got:?} vs {fd:?}"
+        );
+    }
+}
