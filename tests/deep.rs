@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{mandel, spec};
+use common::{boundary_point, mandel, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
 use jungck::mpfr::points::{Class, fixed_points};
 use jungck::mpfr::reference::MIN_CYCLE_STEPS;
@@ -114,55 +114,6 @@ fn cross_validate(name: &str, s: &RenderSpec, min_distinct: usize) -> Counts {
         );
     }
     truth
-}
-
-/// The count of the single point `c` (a 1×1 view's pixel is its centre) by direct MPFR.
-fn count_at(p: &SchemeParams, c: &str, radius: &str, it: u32) -> u32 {
-    let s = spec(p, mandel(), c, radius, 1, 1, it);
-    render(&s, Engine::Mpfr).counts[0]
-}
-
-/// A parameter within `radius/16` of the boundary of `{c : count(c) = it}` on the segment from
-/// `inside` (which does not escape) towards `outside` (which does), by bisection in MPFR.
-fn boundary_point(
-    p: &SchemeParams,
-    inside: (&str, &str),
-    outside: (&str, &str),
-    radius: &str,
-    it: u32,
-) -> String {
-    let r: rug::Float = rug::Float::with_val(4000, rug::Float::parse(radius).unwrap());
-    let prec = (-(r.clone().log2().to_f64())) as u32 + 200;
-    let f = |s: &str| rug::Float::with_val(prec, rug::Float::parse(s).unwrap());
-    let (mut a, mut b) = ((f(inside.0), f(inside.1)), (f(outside.0), f(outside.1)));
-    let text = |z: &(rug::Float, rug::Float)| {
-        let im = z.1.to_string_radix(10, None);
-        let sign = if im.starts_with('-') { "" } else { "+" };
-        format!("{}{sign}{im}i", z.0.to_string_radix(10, None))
-    };
-    assert_eq!(count_at(p, &text(&a), radius, it), it, "inside end escapes");
-    assert!(
-        count_at(p, &text(&b), radius, it) < it,
-        "outside end does not escape"
-    );
-    let stop = rug::Float::with_val(prec, &r / 16u32);
-    loop {
-        let dre = rug::Float::with_val(prec, &b.0 - &a.0).abs();
-        let dim = rug::Float::with_val(prec, &b.1 - &a.1).abs();
-        let gap = dre + dim;
-        if gap < stop {
-            return text(&a);
-        }
-        let mid = (
-            rug::Float::with_val(prec, &a.0 + &b.0) / 2u32,
-            rug::Float::with_val(prec, &a.1 + &b.1) / 2u32,
-        );
-        if count_at(p, &text(&mid), radius, it) == it {
-            a = mid;
-        } else {
-            b = mid;
-        }
-    }
 }
 
 #[test]

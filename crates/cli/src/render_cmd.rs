@@ -516,7 +516,7 @@ fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs) -> Result<Parti
             Err(e) => return Err(UsageError(format!("cannot read {}: {e}", cp.display())).into()),
         }
     }
-    Ok(Partial::new_unchecked(&job.spec))
+    Ok(Partial::new_unchecked(&job.spec, false))
 }
 
 /// What a render writes, by the options that name it.
@@ -572,7 +572,7 @@ fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
         .map_err(|e| UsageError(e.to_string()))?;
     let mut partial = match &cp {
         Some(cp) => resume_state(job, cp, &text, run)?,
-        None => Partial::new_unchecked(&job.spec),
+        None => Partial::new_unchecked(&job.spec, false),
     };
     install_interrupt_handler();
     let start = std::time::Instant::now();

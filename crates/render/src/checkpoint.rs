@@ -3,7 +3,8 @@
 //!
 //! Layout (little-endian): `JUNGCK-CHECKPOINT 1\n`, u32 length + parameter text (UTF-8), u32
 //! width, u32 height, u32 max_iter, one byte per row (1 = done), the counts (u32) and the smooth
-//! values (f32 bits) of all pixels (rows not done are zero), u64 iterations.
+//! values (f32 bits) of all pixels (rows not done are zero), u64 iterations; for a render with
+//! distance estimates, then the estimates (two f32 per pixel).
 
 use crate::engine::{Counts, Partial};
 use crate::output::{OutputError, write_bytes_atomic};
@@ -35,6 +36,9 @@ pub fn save(path: &Path, params: &str, p: &Partial) -> Result<(), OutputError> {
         b.extend_from_slice(&v.to_bits().to_le_bytes());
     }
     b.extend_from_slice(&c.iterations.to_le_bytes());
+    for v in c.de.iter().flatten() {
+        b.extend_from_slice(&v.to_bits().to_le_bytes());
+    }
     write_bytes_atomic(path, &b)
 }
 
@@ -61,6 +65,15 @@ pub fn load(bytes: &[u8]) -> Result<(String, Partial), String> {
         .collect();
     let it = take(8)?;
     let iterations = u64::from_le_bytes(it.try_into().map_err(|_| bad())?);
+    // (Absent for a render without distance estimates; anything else left over is damage.)
+    let de = take(px * 8).map_or_else(
+        |_| Vec::new(),
+        |b| {
+            b.chunks_exact(8)
+                .map(|s| [0, 4].map(|i| f32::from_bits(u32_at(&s[i..]))))
+                .collect()
+        },
+    );
     if at != rest.len() {
         return Err(bad());
     }
@@ -72,6 +85,7 @@ pub fn load(bytes: &[u8]) -> Result<(String, Partial), String> {
                 height: h,
                 counts,
                 smooth,
+                de,
                 iterations,
                 max_iter,
             },
@@ -92,6 +106,7 @@ mod tests {
                 height: 2,
                 counts: vec![1, 2, 0, 0],
                 smooth: vec![1.5, f32::NAN, 0.0, 0.0],
+                de: Vec::new(),
                 iterations: 9,
                 max_iter: 50,
             },

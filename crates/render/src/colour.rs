@@ -305,6 +305,7 @@ mod tests {
             height: 1,
             counts: vec![1, top - 5, top],
             smooth: vec![1.5, (top - 5) as f32, f32::NAN],
+            de: Vec::new(),
             iterations: 0,
             max_iter: top,
         };
@@ -320,6 +321,7 @@ mod tests {
             height: 1,
             counts: vec![1, 5, 10],
             smooth: vec![1.5, 5.5, f32::NAN],
+            de: Vec::new(),
             iterations: 0,
             max_iter: 10,
         };

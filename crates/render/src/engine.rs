@@ -13,6 +13,7 @@
 use crate::lanes::{Lanes, Simd};
 use crate::view::{Plane, RenderSpec, Transform, ViewError, pixel_point};
 use jungck_core::complex::Cx;
+use jungck_core::perturb::Deriv;
 use jungck_core::real::Real;
 use jungck_core::scheme::{Machine, Scheme, WithScheme, dispatch, step_degree};
 use rayon::prelude::*;
@@ -33,12 +34,21 @@ pub struct Counts {
     pub counts: Vec<u32>,
     /// Continuous escape time `ν` (`NaN` for pixels that did not escape); see `docs/math.md`.
     pub smooth: Vec<f32>,
+    /// The distance estimate as a vector in pixel units (see [`de_vector`]), one per pixel when
+    /// it was asked for ([`crate::RenderOptions::de`]), else empty. `[0, 0]` for pixels that
+    /// did not escape.
+    pub de: Vec<[f32; 2]>,
     /// Scheme steps actually computed (for throughput figures).
     pub iterations: u64,
     pub max_iter: u32,
 }
 
 impl Counts {
+    /// The distance estimates' lengths in pixel units (0 inside), row-major: `--de`'s values.
+    pub fn de_lengths(&self) -> Vec<f32> {
+        self.de.iter().map(|v| v[0].hypot(v[1])).collect()
+    }
+
     /// The fraction of pixels whose count differs from `other`'s (the measure every
     /// engine-against-MPFR comparison quotes).
     pub fn fraction_differing(&self, other: &Counts) -> f64 {
@@ -108,7 +118,10 @@ impl<'a> Kernel<'a> {
                 let (k, isa) = (self.k, self.isa);
                 self.spans
                     .into_par_iter()
-                    .map(|sp| row_dispatch::<S>(k, sp, isa))
+                    .map(|mut sp| {
+                        let steps = row_dispatch::<S>(k, sp.reborrow(), isa);
+                        steps + de_span::<S>(k, &mut sp)
+                    })
                     .sum()
             }
         }
@@ -165,8 +178,9 @@ pub struct Partial {
 
 impl Partial {
     /// An empty render of `spec`, whose view and memory the caller has validated
-    /// ([`crate::Renderer::new`] does, for the engine it runs).
-    pub fn new_unchecked(spec: &RenderSpec) -> Partial {
+    /// ([`crate::Renderer::new`] does, for the engine it runs); with room for distance
+    /// estimates when `de`.
+    pub fn new_unchecked(spec: &RenderSpec, de: bool) -> Partial {
         let (w, h) = (spec.view.width as usize, spec.view.height as usize);
         Partial {
             counts: Counts {
@@ -174,6 +188,11 @@ impl Partial {
                 height: spec.view.height,
                 counts: vec![0; w * h],
                 smooth: vec![0.0; w * h],
+                de: if de {
+                    vec![[0.0; 2]; w * h]
+                } else {
+                    Vec::new()
+                },
                 iterations: 0,
                 max_iter: spec.max_iter,
             },
@@ -235,13 +254,94 @@ impl Cols {
     }
 }
 
-/// Pixels of one row handed to an engine: the row, which of its columns, and their counts and
-/// smooth values to fill (one per column).
+/// Pixels of one row handed to an engine: the row, which of its columns, and their counts,
+/// smooth values and (when it is not empty) distance estimates to fill (one per column).
 pub(crate) struct Span<'a> {
     pub row: u32,
     pub cols: Cols,
     pub counts: &'a mut [u32],
     pub smooth: &'a mut [f32],
+    pub de: &'a mut [[f32; 2]],
+}
+
+impl Span<'_> {
+    /// The same pixels, borrowed again (an engine that fills them in two passes).
+    pub(crate) fn reborrow(&mut self) -> Span<'_> {
+        Span {
+            row: self.row,
+            cols: self.cols,
+            counts: self.counts,
+            smooth: self.smooth,
+            de: self.de,
+        }
+    }
+}
+
+/// The distance estimate of a pixel that escaped at `x` with `d = ∂x/∂p` in pixel units
+/// (`p` its `c` or `x₀`): the vector `ln|x|·x/d`, whose length `|x|·ln|x|/|d|` is the
+/// classical exterior estimate and whose direction is the gradient of the potential `ln|x|`
+/// (away from the set), in the plane's orientation. `[0, 0]` where it is not finite.
+pub(crate) fn de_vector(x: (f64, f64), d: (f64, f64)) -> [f32; 2] {
+    let nx = x.0 * x.0 + x.1 * x.1;
+    let nd = d.0 * d.0 + d.1 * d.1;
+    // ln|x|·x·conj(d)/|d|²
+    let f = 0.5 * nx.ln() / nd;
+    let v = (f * (x.0 * d.0 + x.1 * d.1), f * (x.1 * d.0 - x.0 * d.1));
+    if v.0.is_finite() && v.1.is_finite() {
+        [v.0 as f32, v.1 as f32]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
+/// The distance estimates of a span whose counts the kernel has computed: every escaped pixel
+/// again on the scalar machine with its derivative registers beside it (`perturb::Deriv`),
+/// for as many steps as its count. The counts stay the kernel's; the estimate is that of
+/// the same orbit. Returns the steps it took (none without estimates to make).
+fn de_span<S: Scheme>(k: &Kernel, sp: &mut Span) -> u64 {
+    if sp.de.is_empty() {
+        return 0;
+    }
+    let view = &k.spec.view;
+    let mut m = Machine::<f64>::new(&k.spec.params, &Cx::new(k.c.0, k.c.1), &());
+    // ∂c/∂p: one for Mandelbrot images (p = c), zero for Julia images (p = x₀).
+    let e = Cx::new(if k.mandelbrot { 1.0 } else { 0.0 }, 0.0);
+    let mut dv = Deriv::new(&k.spec.params, &e, &());
+    let mut steps = 0u64;
+    for (j, de) in sp.de.iter_mut().enumerate() {
+        let count = sp.counts[j];
+        if count >= k.spec.max_iter {
+            *de = [0.0, 0.0];
+            continue;
+        }
+        let col = f64::from(sp.cols.at(j));
+        let p = pixel_point(
+            k.center.0,
+            k.center.1,
+            k.step,
+            view.width,
+            view.height,
+            sp.row,
+            col,
+        );
+        let p = k.transform.apply(p);
+        if k.mandelbrot {
+            m.set_c(&Cx::new(p.0, p.1));
+            m.set_x(&Cx::new(k.z0.0, k.z0.1));
+            dv.set(&Cx::new(0.0, 0.0));
+        } else {
+            m.set_x(&Cx::new(p.0, p.1));
+            dv.set(&Cx::new(1.0, 0.0));
+        }
+        for _ in 0..count {
+            dv.step_values::<S>(&mut m);
+        }
+        steps += u64::from(count);
+        // In pixel units: ∂x/∂(pixel) = ∂x/∂p · spacing.
+        let d = dv.get();
+        *de = de_vector(m.x().to_f64(), (d.re * k.step, d.im * k.step));
+    }
+    steps
 }
 
 /// Batches of a few rows per core keep cancellation and checkpoints prompt.
@@ -284,17 +384,25 @@ pub(crate) fn run_batches(
         let span = first * w..(last + 1) * w;
         let mut rows = Vec::with_capacity(chunk.len());
         let mut wanted = chunk.iter().copied().peekable();
+        let de_span = if counts.de.is_empty() {
+            0..0
+        } else {
+            span.clone()
+        };
+        let mut des = counts.de[de_span].chunks_mut(w);
         for (row, (c, s)) in (first..).zip(
             counts.counts[span.clone()]
                 .chunks_mut(w)
                 .zip(counts.smooth[span].chunks_mut(w)),
         ) {
+            let de = des.next().unwrap_or_default();
             if wanted.next_if_eq(&row).is_some() {
                 rows.push(Span {
                     row: row as u32,
                     cols: Cols::ALL,
                     counts: c,
                     smooth: s,
+                    de,
                 });
             }
         }
@@ -319,12 +427,12 @@ pub(crate) fn run_batches(
 }
 
 /// The batch loop of a rectangle (see [`crate::Rect`]): its rows in batches, into the
-/// caller's buffers (`rect.cols` values per row). `None` when the cancel flag stopped it
-/// (the buffers then hold finished and unfinished rows alike); else the scheme steps.
+/// caller's buffers (`rect.cols` values per row; `de` empty or as long as the others).
+/// `None` when the cancel flag stopped it (the buffers then hold finished and unfinished rows
+/// alike); else the scheme steps.
 pub(crate) fn run_rect(
     rect: &crate::renderer::Rect,
-    counts: &mut [u32],
-    smooth: &mut [f32],
+    bufs: crate::renderer::Buffers<'_>,
     ctl: &RenderControl,
     mut work: impl FnMut(Vec<Span<'_>>) -> u64,
 ) -> Option<u64> {
@@ -332,7 +440,13 @@ pub(crate) fn run_rect(
     let total = rect.rows as usize;
     let batch = batch_rows();
     let mut iterations = 0;
-    let rows = counts.chunks_mut(w).zip(smooth.chunks_mut(w)).enumerate();
+    let crate::renderer::Buffers { counts, smooth, de } = bufs;
+    let mut des = de.chunks_mut(w);
+    let rows = counts
+        .chunks_mut(w)
+        .zip(smooth.chunks_mut(w))
+        .map(move |(c, s)| (c, s, des.next().unwrap_or_default()))
+        .enumerate();
     let mut rows = rows.peekable();
     let mut done = 0;
     while rows.peek().is_some() {
@@ -342,7 +456,7 @@ pub(crate) fn run_rect(
         let spans: Vec<Span> = rows
             .by_ref()
             .take(batch)
-            .map(|(i, (c, s))| Span {
+            .map(|(i, (c, s, de))| Span {
                 row: rect.row + i as u32 * rect.step,
                 cols: Cols {
                     first: rect.col,
@@ -350,6 +464,7 @@ pub(crate) fn run_rect(
                 },
                 counts: c,
                 smooth: s,
+                de,
             })
             .collect();
         done += spans.len();
@@ -436,6 +551,7 @@ fn row_kernel<S: Scheme, L: Simd, const K: usize>(k: &Kernel, sp: Span) -> u64 {
         cols,
         counts,
         smooth,
+        de: _,
     } = sp;
     const { assert!(K <= 8, "at most 8 interleaved machines") };
     let n = L::LANES;
@@ -774,7 +890,7 @@ mod tests {
             cancel: Some(&flag),
             ..RenderControl::default()
         };
-        let mut partial = Partial::new_unchecked(&s);
+        let mut partial = Partial::new_unchecked(&s, false);
         let mut batches = 0;
         let complete = run_batches(&s, &mut partial, &ctl, |rows| {
             batches += 1;

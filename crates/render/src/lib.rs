@@ -27,5 +27,7 @@ pub use output::{
     Destination, OutputError, STDOUT_PATH, check_writable, is_stdout, write_atomic,
     write_bytes_atomic,
 };
-pub use renderer::{Outcome, Reach, Rect, RenderError, RenderOptions, RenderStats, Renderer};
+pub use renderer::{
+    Buffers, Outcome, Reach, Rect, RenderError, RenderOptions, RenderStats, Renderer,
+};
 pub use view::{Plane, RenderSpec, Transform, View, ViewError};

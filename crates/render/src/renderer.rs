@@ -32,6 +32,10 @@ pub struct RenderOptions {
     /// Run a forced `F64` even where its pixels are not distinct in `f64` (the accuracy
     /// study measures that failure); otherwise such a view is refused with what to change.
     pub unresolved_f64: bool,
+    /// Compute every escaped pixel's distance estimate too ([`Counts::de`]): the orbit's
+    /// derivative is carried beside it by every engine. Off, the engines run exactly as
+    /// without it.
+    pub de: bool,
 }
 
 impl Default for RenderOptions {
@@ -42,6 +46,7 @@ impl Default for RenderOptions {
             f64: EngineOptions::default(),
             memory_limit: default_memory_limit(),
             unresolved_f64: false,
+            de: false,
         }
     }
 }
@@ -121,6 +126,15 @@ impl Rect {
     }
 }
 
+/// The caller's buffers for a rectangle's pixels ([`Renderer::render_rect`]), `rect.len()`
+/// values each, row-major: counts as in the NPY contract, smooth values (`NaN` where a pixel
+/// did not escape) and, when not empty, distance estimates (see [`Counts::de`]).
+pub struct Buffers<'a> {
+    pub counts: &'a mut [u32],
+    pub smooth: &'a mut [f32],
+    pub de: &'a mut [[f32; 2]],
+}
+
 /// How a call ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome {
@@ -143,6 +157,8 @@ pub struct Renderer {
     prepare_secs: f64,
     /// Scheme steps of every call so far.
     iterations: AtomicU64,
+    /// Made with [`RenderOptions::de`]: its [`Partial`]s hold distance estimates.
+    de: bool,
 }
 
 /// Whether a view can be rendered from another one's references (see [`Renderer::reach`]).
@@ -189,6 +205,7 @@ impl Renderer {
             inner,
             prepare_secs: start.elapsed().as_secs_f64(),
             iterations: AtomicU64::new(0),
+            de: opts.de,
         })
     }
 
@@ -209,30 +226,39 @@ impl Renderer {
         }
     }
 
-    /// Computes the pixels of `rect` into `counts` and `smooth` (`rect.len()` each, row-major;
-    /// counts as in the NPY contract, smooth values `NaN` where a pixel did not escape).
+    /// Computes the pixels of `rect` into the caller's buffers (see [`Buffers`]; distance
+    /// estimates need a renderer made with [`RenderOptions::de`]).
     pub fn render_rect(
         &self,
         rect: &Rect,
-        counts: &mut [u32],
-        smooth: &mut [f32],
+        bufs: Buffers<'_>,
         ctl: &RenderControl,
     ) -> Result<Outcome, RenderError> {
         rect.check(&self.spec.view)?;
-        if counts.len() != rect.len() || smooth.len() != rect.len() {
+        let n = rect.len();
+        let de_ok = bufs.de.is_empty() || (self.de && bufs.de.len() == n);
+        if bufs.counts.len() != n || bufs.smooth.len() != n || !de_ok {
             return Err(ViewError::Invalid {
                 name: "buffers",
-                value: format!("{} counts and {} smooth values", counts.len(), smooth.len()),
-                allowed: format!("must hold the rectangle's {} pixels each", rect.len()),
+                value: format!(
+                    "{} counts, {} smooth values and {} distance estimates",
+                    bufs.counts.len(),
+                    bufs.smooth.len(),
+                    bufs.de.len()
+                ),
+                allowed: format!(
+                    "must hold the rectangle's {n} pixels each (distance estimates: none, or \
+                     {n} from a renderer made with them)"
+                ),
             }
             .into());
         }
         let done = match &self.inner {
             Inner::F64(o) => {
                 let k = Kernel::new(&self.spec, o);
-                crate::engine::run_rect(rect, counts, smooth, ctl, |s| k.spans(s, o.isa))
+                crate::engine::run_rect(rect, bufs, ctl, |s| k.spans(s, o.isa))
             }
-            Inner::Deep(p) => p.render_rect(rect, counts, smooth, ctl),
+            Inner::Deep(p) => p.render_rect(rect, bufs, ctl),
         };
         Ok(match done {
             Some(iterations) => {
@@ -266,7 +292,7 @@ impl Renderer {
 
     /// An empty [`Partial`] of the view, for [`Renderer::render_into`].
     pub fn partial(&self) -> Partial {
-        Partial::new_unchecked(&self.spec)
+        Partial::new_unchecked(&self.spec, self.de)
     }
 
     /// The whole view in one go.
@@ -362,6 +388,7 @@ impl Renderer {
             inner: Inner::Deep(Box::new(d)),
             prepare_secs: start.elapsed().as_secs_f64(),
             iterations: AtomicU64::new(0),
+            de: self.de,
         }))
     }
 
@@ -451,7 +478,15 @@ mod tests {
     fn rect(r: &Renderer, rect: Rect) -> (Vec<u32>, Vec<u32>) {
         let (mut c, mut s) = (vec![0; rect.len()], vec![0.0; rect.len()]);
         let out = r
-            .render_rect(&rect, &mut c, &mut s, &RenderControl::default())
+            .render_rect(
+                &rect,
+                Buffers {
+                    counts: &mut c,
+                    smooth: &mut s,
+                    de: &mut [],
+                },
+                &RenderControl::default(),
+            )
             .unwrap();
         assert!(matches!(out, Outcome::Complete { .. }));
         (c, s.iter().map(|v| v.to_bits()).collect())
@@ -514,9 +549,17 @@ mod tests {
         let ctl = RenderControl::default();
         let bad = |t: Rect, n: usize| {
             let (mut c, mut s) = (vec![0; n], vec![0.0; n]);
-            r.render_rect(&t, &mut c, &mut s, &ctl)
-                .unwrap_err()
-                .to_string()
+            r.render_rect(
+                &t,
+                Buffers {
+                    counts: &mut c,
+                    smooth: &mut s,
+                    de: &mut [],
+                },
+                &ctl,
+            )
+            .unwrap_err()
+            .to_string()
         };
         let t = |row, col, rows, cols, step| Rect {
             row,
@@ -543,7 +586,17 @@ mod tests {
         };
         let t = Rect::full(&spec.view);
         let (mut c, mut s) = (vec![0; t.len()], vec![0.0; t.len()]);
-        let out = r.render_rect(&t, &mut c, &mut s, &ctl).unwrap();
+        let out = r
+            .render_rect(
+                &t,
+                Buffers {
+                    counts: &mut c,
+                    smooth: &mut s,
+                    de: &mut [],
+                },
+                &ctl,
+            )
+            .unwrap();
         assert_eq!(out, Outcome::Cancelled);
     }
 

@@ -87,6 +87,35 @@ impl CommonStart {
     }
 }
 
+impl CommonStart {
+    /// The delta of the pixel at `offset` and its derivative in the offset,
+    /// `Σ i·coef[i]·s^{i−1} / T` (the distance estimate's start). The remainder bound holds
+    /// for the delta; the derivative of the truncated series is the series of the
+    /// derivative up to terms of the remainder's order divided by the distance to the
+    /// disc's edge, and the estimates are checked against MPFR (`tests/de.rs`).
+    pub fn delta_and_slope(&self, offset: &Cx<Fx>) -> (Cx<Fx>, Cx<Fx>) {
+        let mut s = *offset;
+        s.re.mul_assign(&self.inv_t);
+        s.im.mul_assign(&self.inv_t);
+        let c: [Cx<Fx>; TERMS] = match &self.coef {
+            Coefs::F64(c) => c.map(|z| Cx::new(Fx::from(z.re), Fx::from(z.im))),
+            Coefs::Fx(c) => *c,
+        };
+        let mut slope_coef = [Cx::new(Fx::ZERO, Fx::ZERO); TERMS];
+        for i in 1..TERMS {
+            let f = Fx::from(i as f64);
+            let mut z = c[i];
+            z.re.mul_assign(&f);
+            z.im.mul_assign(&f);
+            slope_coef[i - 1] = z;
+        }
+        let mut slope = horner(&slope_coef, &s);
+        slope.re.mul_assign(&self.inv_t);
+        slope.im.mul_assign(&self.inv_t);
+        (self.delta(offset), slope)
+    }
+}
+
 /// What the common start must respect.
 pub struct StartBounds<'a> {
     /// The largest `|offset|` of the image (`T`).

@@ -468,7 +468,7 @@ fn render_whole(
 ) -> Result<Counts, Refusal> {
     let usage = |e: jungck_render::RenderError| Refusal::Usage(UsageError(e.to_string()));
     let renderer = Renderer::new(&job.spec, &run.render_options(), Some(cancel)).map_err(usage)?;
-    let mut partial = Partial::new_unchecked(&job.spec);
+    let mut partial = Partial::new_unchecked(&job.spec, false);
     // (A fresh render's rows to do are all of them.)
     progress
         .total

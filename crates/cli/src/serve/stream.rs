@@ -8,7 +8,7 @@ use crate::render_cmd::{Job, RunArgs};
 use axum::extract::State;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::response::Response;
-use jungck_render::{Outcome, Rect, RenderControl, RenderError};
+use jungck_render::{Buffers, Outcome, Rect, RenderControl, RenderError};
 use serde_json::json;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -163,7 +163,15 @@ fn stream_job(
         }
         let rect = Rect::preview(v, step);
         let (mut counts, mut smooth) = (vec![0u32; rect.len()], vec![0f32; rect.len()]);
-        match renderer.render_rect(&rect, &mut counts, &mut smooth, &ctl) {
+        match renderer.render_rect(
+            &rect,
+            Buffers {
+                counts: &mut counts,
+                smooth: &mut smooth,
+                de: &mut [],
+            },
+            &ctl,
+        ) {
             Ok(Outcome::Complete { .. }) => {}
             Ok(Outcome::Cancelled) => return,
             Err(e) => return send_error(e.to_string()),

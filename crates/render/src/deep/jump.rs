@@ -13,6 +13,8 @@ pub(super) trait Num: Coef {
     fn points<'a>(rc: &'a RowCtx) -> (&'a [Cx<Self>], &'a [Cx<Self>], &'a [Self]);
     /// `|δ|² < r²` of a table entry.
     fn within(nd: Self, r: &Rung) -> bool;
+    /// The pixel's `∂c/∂(pixel)` in this type ([`Pixel::e`], [`Pixel::e_f64`]).
+    fn seed(px: &Pixel) -> Cx<Self>;
     /// The jump of an [`F64Jump`] (only `f64` deltas take them).
     #[inline(always)]
     fn apply_f64(c: &F64Jump, delta: &mut Cx<Self>, dc: &Cx<Self>) {
@@ -51,6 +53,10 @@ impl Num for f64 {
         nd < r.r2_f64
     }
     #[inline(always)]
+    fn seed(px: &Pixel) -> Cx<f64> {
+        px.e_f64
+    }
+    #[inline(always)]
     fn apply_f64(c: &F64Jump, delta: &mut Cx<f64>, dc: &Cx<f64>) {
         quad_step(&c.k, delta, dc);
     }
@@ -80,6 +86,10 @@ impl Num for Fx {
     fn within(nd: Fx, r: &Rung) -> bool {
         nd < r.r2
     }
+    #[inline(always)]
+    fn seed(px: &Pixel) -> Cx<Fx> {
+        px.e
+    }
 }
 
 /// A BLA jump: a tree entry, or (for `f64` deltas) a chain to the next dip or a tree entry's
@@ -108,6 +118,41 @@ impl Jump<'_> {
             Jump::F64(c) => R::apply_f64(c, delta, dc),
         }
         self.len()
+    }
+}
+
+/// The derivative `deriv` of a pixel across the jump `jp`, from its delta before the jump
+/// ([`quad_step_deriv`]): `dc`, `e` in the loop's type, `dc_fx`, `e_fx` the pixel's own in
+/// `Fx`. A chain's coefficients are `f64`; a tree entry's derivative is taken in `Fx`, where
+/// its coefficients are exact whatever their size.
+#[inline(always)]
+pub(super) fn jump_deriv<R: Num>(
+    jp: Jump,
+    delta: &Cx<R>,
+    dc: &Cx<R>,
+    dc_fx: &Cx<Fx>,
+    deriv: &mut Cx<R>,
+    e: &Cx<R>,
+    e_fx: &Cx<Fx>,
+) {
+    match jp {
+        Jump::F64(c) => {
+            let of = |z: &Cx<f64>| Cx::new(R::from_f64(z.re, &()), R::from_f64(z.im, &()));
+            let k = Coefs {
+                a: of(&c.k.a),
+                b: of(&c.k.b),
+                aa: of(&c.k.aa),
+                ab: of(&c.k.ab),
+                bb: of(&c.k.bb),
+            };
+            quad_step_deriv(&k, delta, dc, deriv, e);
+        }
+        Jump::Tree(b) => {
+            let fx = |z: &Cx<R>| Cx::new(z.re.fx(), z.im.fx());
+            let mut d = fx(deriv);
+            quad_step_deriv(&b.k, &fx(delta), dc_fx, &mut d, e_fx);
+            *deriv = Cx::new(R::of_fx(d.re), R::of_fx(d.im));
+        }
     }
 }
 

@@ -5,7 +5,9 @@
 
 use super::*;
 
-pub(super) fn deep_row<'a, S: Scheme>(
+/// With `DE` every pixel's derivative runs beside its delta, in the lanes as in scalar code,
+/// and the span's distance estimates are filled.
+pub(super) fn deep_row<'a, S: Scheme, const DE: bool>(
     rc: &RowCtx<'a>,
     sp: Span,
     totals: &Totals,
@@ -15,14 +17,20 @@ pub(super) fn deep_row<'a, S: Scheme>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX-512F.
         crate::engine::KernelChoice::Avx512 => unsafe {
-            deep_row_avx512::<S>(rc, sp, totals, memos)
+            deep_row_avx512::<S, DE>(rc, sp, totals, memos)
         },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `select` returns it only when the CPU supports AVX2.
-        crate::engine::KernelChoice::Avx2 => unsafe { deep_row_avx2::<S>(rc, sp, totals, memos) },
-        crate::engine::KernelChoice::Portable => {
-            deep_row_lanes::<S, crate::lanes::Lanes<4>>(rc, sp, totals, plain_steps::<S, _>, memos)
-        }
+        crate::engine::KernelChoice::Avx2 => unsafe {
+            deep_row_avx2::<S, DE>(rc, sp, totals, memos)
+        },
+        crate::engine::KernelChoice::Portable => deep_row_lanes::<S, crate::lanes::Lanes<4>, DE>(
+            rc,
+            sp,
+            totals,
+            plain_steps::<S, _, DE>,
+            memos,
+        ),
     }
 }
 
@@ -32,7 +40,7 @@ macro_rules! lane_kernel {
     ($name:ident, $feature:literal, $lanes:ty) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feature)]
-        fn $name<'a, S: Scheme>(
+        fn $name<'a, S: Scheme, const DE: bool>(
             rc: &RowCtx<'a>,
             sp: Span,
             totals: &Totals,
@@ -40,19 +48,20 @@ macro_rules! lane_kernel {
         ) -> u64 {
             #[target_feature(enable = $feature)]
             #[inline(never)]
-            fn plain<S: Scheme>(
+            fn plain<S: Scheme, const DE: bool>(
                 t: &LaneTests<$lanes>,
                 vm: &mut DeltaMachine<$lanes>,
+                dv: &mut Deriv<$lanes>,
                 st: &mut LaneState,
                 done: &mut usize,
                 tried: u64,
             ) -> (Probe<$lanes>, u64) {
-                plain_steps::<S, $lanes>(t, vm, st, done, tried)
+                plain_steps::<S, $lanes, DE>(t, vm, dv, st, done, tried)
             }
             // (The closure has this function's target features, so it may call `plain`.)
             let plain: PlainSteps<$lanes> =
-                |t, vm, st, done, tried| plain::<S>(t, vm, st, done, tried);
-            deep_row_lanes::<S, $lanes>(rc, sp, totals, plain, memos)
+                |t, vm, dv, st, done, tried| plain::<S, DE>(t, vm, dv, st, done, tried);
+            deep_row_lanes::<S, $lanes, DE>(rc, sp, totals, plain, memos)
         }
     };
 }
@@ -351,9 +360,10 @@ impl<'a, L: Simd> LaneTests<'a, L> {
     /// The step of every lane at `done` steps past `cur` (`xr`: their `X`); the new `|δ|²`
     /// and the active lanes whose delta fell towards underflow.
     #[inline(always)]
-    pub(super) fn step<S: Scheme>(
+    pub(super) fn step<S: Scheme, const DE: bool>(
         &self,
         vm: &mut DeltaMachine<L>,
+        dv: &mut Deriv<L>,
         xr: Cx<L>,
         cur: &[*const RefStep<f64>; 8],
         done: usize,
@@ -366,7 +376,11 @@ impl<'a, L: Simd> LaneTests<'a, L> {
             // SAFETY: as for `gather_x`.
             rs.stages[st] = L::gather_cx(|i| unsafe { &ref_at(cur, i, done).stages[st] });
         }
-        vm.step::<S>(&rs);
+        if DE {
+            dv.step_delta::<S>(vm, &rs);
+        } else {
+            vm.step::<S>(&rs);
+        }
         let mut nd = L::from_f64(0.0, &());
         vm.delta().norm_sqr_into(&mut nd);
         (nd, nd.lt_mask(&self.low) & self.active)
@@ -375,8 +389,14 @@ impl<'a, L: Simd> LaneTests<'a, L> {
 
 /// [`plain_steps`] for one lane type, compiled as a function of its own for the kernel's
 /// instruction set.
-pub(super) type PlainSteps<L> =
-    fn(&LaneTests<L>, &mut DeltaMachine<L>, &mut LaneState, &mut usize, u64) -> (Probe<L>, u64);
+pub(super) type PlainSteps<L> = fn(
+    &LaneTests<L>,
+    &mut DeltaMachine<L>,
+    &mut Deriv<L>,
+    &mut LaneState,
+    &mut usize,
+    u64,
+) -> (Probe<L>, u64);
 
 /// The lane loop's common case: plain steps of every lane from `*done` while no lane raises
 /// anything but a rebase onto the main start, up to the run's last index (`tried`: lanes
@@ -392,9 +412,10 @@ pub(super) type PlainSteps<L> =
 /// loop, LLVM kept the delta and the step count on the stack, a store-to-load round trip on
 /// every step's critical path.
 #[inline(always)]
-pub(super) fn plain_steps<S: Scheme, L: Simd>(
+pub(super) fn plain_steps<S: Scheme, L: Simd, const DE: bool>(
     t: &LaneTests<L>,
     vm: &mut DeltaMachine<L>,
+    dv: &mut Deriv<L>,
     st: &mut LaneState,
     done: &mut usize,
     tried: u64,
@@ -405,6 +426,7 @@ pub(super) fn plain_steps<S: Scheme, L: Simd>(
     let mut m = t.blank.clone();
     m.set_delta(vm.delta());
     m.set_dc(vm.dc());
+    let mut dl = dv.clone();
     let mut at = *done;
     let mut nd = L::from_f64(0.0, &());
     m.delta().norm_sqr_into(&mut nd);
@@ -421,7 +443,7 @@ pub(super) fn plain_steps<S: Scheme, L: Simd>(
                 pr.xr = t.rebase(st, &mut d, &pr, pr.rebase, at);
                 m.set_delta(&d);
             }
-            (nd, below) = t.step::<S>(&mut m, pr.xr, &st.cur, at);
+            (nd, below) = t.step::<S, DE>(&mut m, &mut dl, pr.xr, &st.cur, at);
             at += 1;
             if below != 0 || at == st.run_len {
                 break 'run;
@@ -448,7 +470,7 @@ pub(super) fn plain_steps<S: Scheme, L: Simd>(
         if cycling != 0 {
             pr.xr = t.go_round(st, cycling, at);
         }
-        (nd, below) = t.step::<S>(&mut m, pr.xr, &st.cur, at);
+        (nd, below) = t.step::<S, DE>(&mut m, &mut dl, pr.xr, &st.cur, at);
         at += 1;
         if below != 0 || at == st.run_len {
             break;
@@ -456,6 +478,9 @@ pub(super) fn plain_steps<S: Scheme, L: Simd>(
         pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, 0);
     }
     vm.set_delta(m.delta());
+    if DE {
+        dv.set(dl.get());
+    }
     *done = at;
     (pr, below)
 }
@@ -474,6 +499,9 @@ pub(super) struct Slot {
 pub(super) struct LaneMachines {
     pub(super) d64: DeltaMachine<f64>,
     pub(super) dfx: DeltaMachine<Fx>,
+    /// The derivative registers beside them (used with distance estimates only).
+    pub(super) v64: Deriv<f64>,
+    pub(super) vfx: Deriv<Fx>,
 }
 
 /// `v` with lane `i` replaced by `x`.
@@ -494,7 +522,7 @@ pub(super) fn with_lane<L: Simd>(v: L, i: usize, x: f64) -> L {
 /// pixel finishes takes the row's next pixel. Every lane computes the same `f64` operations as
 /// the scalar machine, so the counts do not depend on which lane or thread a pixel lands in.
 #[inline(always)]
-pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
+pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd, const DE: bool>(
     rc: &RowCtx<'a>,
     sp: Span,
     totals: &Totals,
@@ -512,6 +540,8 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let zero = Cx::<f64>::zero(&());
     let dm64 = DeltaMachine::<f64>::new(&spec.params, &zero, &());
     let dmfx = DeltaMachine::<Fx>::new(&spec.params, &Cx::zero(&()), &());
+    let dv64 = Deriv::<f64>::new(&spec.params, &zero, &());
+    let dvfx = Deriv::<Fx>::new(&spec.params, &Cx::zero(&()), &());
     let mut t = Tally::default();
     let mut steps = 0u64;
     let Span {
@@ -519,7 +549,9 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
         cols,
         counts,
         smooth,
+        de,
     } = sp;
+    debug_assert_eq!(DE, !de.is_empty());
     let width = counts.len() as u32;
     let vector = p.engine != Engine::Mpfr;
     let max_iter = spec.max_iter;
@@ -540,10 +572,13 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     // (and read what an active lane reads).
     let main_orbit: &[RefStep<f64>] = &p.reference(0).orbit.f64;
     let main_keys: &[LaneKey] = &p.reference(0).lane_keys;
-    let mut write = |at: u32, r: (u32, f32, u64)| {
+    let mut write = |at: u32, r: Finished| {
         counts[at as usize] = r.0;
         smooth[at as usize] = r.1;
         steps += r.2;
+        if DE {
+            de[at as usize] = r.3;
+        }
     };
 
     let mut next = 0u32;
@@ -551,10 +586,15 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
     let mut machines: [LaneMachines; 8] = std::array::from_fn(|_| LaneMachines {
         d64: dm64.clone(),
         dfx: dmfx.clone(),
+        v64: dv64.clone(),
+        vfx: dvfx.clone(),
     });
     let vm_blank = DeltaMachine::<L>::new(&spec.params, &Cx::zero(&()), &());
+    let dv_blank = Deriv::<L>::new(&spec.params, &Cx::zero(&()), &());
     let mut delta = Cx::new(splat(0.0), splat(0.0));
     let mut dc = delta;
+    // The lanes' derivatives and `∂c/∂(pixel)` (with `DE` only).
+    let (mut deriv, mut e_v) = (delta, delta);
     let mut bail_v = splat(f64::MAX);
     let mut active = 0u64;
     // Per lane: index, and its pixel's guard against jumps over an escape.
@@ -602,12 +642,16 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     Some(s) => {
                         s.px.delta =
                             Cx::new(Fx::from(delta.re.lane(i)), Fx::from(delta.im.lane(i)));
+                        if DE {
+                            s.px.deriv =
+                                Cx::new(Fx::from(deriv.re.lane(i)), Fx::from(deriv.im.lane(i)));
+                        }
                         (s, true)
                     }
                     None if next < width => {
                         let (at, col) = (next, cols.at(next as usize));
                         next += 1;
-                        let px = start_pixel(p, &mut m64, row, col);
+                        let px = start_pixel(p, &mut m64, row, col, DE);
                         lm.d64.set_dc(&px.dc_f64);
                         lm.dfx.set_dc(&px.dc);
                         (slots[i].insert(Slot { px, col, at }), false)
@@ -626,9 +670,7 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                 } else {
                     None
                 };
-                let e = fast.unwrap_or_else(|| {
-                    drive::<S>(rc, &mut slot.px, &mut lm.d64, &mut lm.dfx, vector, memo)
-                });
+                let e = fast.unwrap_or_else(|| drive::<S, DE>(rc, &mut slot.px, lm, vector, memo));
                 if matches!(e, Exit::Handoff) {
                     let px = &slot.px;
                     delta = Cx::new(
@@ -639,6 +681,14 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                         with_lane(dc.re, i, px.dc_f64.re),
                         with_lane(dc.im, i, px.dc_f64.im),
                     );
+                    if DE {
+                        let d = px.deriv.to_f64();
+                        deriv = Cx::new(with_lane(deriv.re, i, d.0), with_lane(deriv.im, i, d.1));
+                        e_v = Cx::new(
+                            with_lane(e_v.re, i, px.e_f64.re),
+                            with_lane(e_v.im, i, px.e_f64.im),
+                        );
+                    }
                     bail_v = with_lane(bail_v, i, px.bail_sq);
                     ms[i] = px.m;
                     st.jrefs[i] = px.j;
@@ -653,7 +703,10 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     break;
                 }
                 let (at, col) = (slot.at, slot.col);
-                write(at, finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t));
+                write(
+                    at,
+                    finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t, DE),
+                );
                 slots[i] = None;
             }
             if placed {
@@ -701,6 +754,11 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
         let mut vm = vm_blank.clone();
         vm.set_delta(&delta);
         vm.set_dc(&dc);
+        let mut dvm = dv_blank.clone();
+        if DE {
+            dvm.set(&deriv);
+            dvm.set_seed(&e_v);
+        }
         let mut done = 0usize;
         let mut flagged = 0u64;
         // Each lane's reference values from its index on, as raw pointers: with slices every
@@ -724,7 +782,7 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
         debug_assert!((0..lanes).all(|i| keys[src(i)].len() == orbits[src(i)].len()));
         while done < st.run_len {
             let start = done;
-            let (pr, below) = plain(&tests, &mut vm, &mut st, &mut done, tried);
+            let (pr, below) = plain(&tests, &mut vm, &mut dvm, &mut st, &mut done, tried);
             if done > start {
                 tried = 0;
             }
@@ -786,6 +844,16 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
                     let dl = *vm.delta();
                     let mut di = Cx::new(dl.re.lane(i), dl.im.lane(i));
                     let dci = Cx::new(dc.re.lane(i), dc.im.lane(i));
+                    if DE {
+                        let dd = *dvm.get();
+                        let mut ddi = Cx::new(dd.re.lane(i), dd.im.lane(i));
+                        let ei = Cx::new(e_v.re.lane(i), e_v.im.lane(i));
+                        jump_deriv(jp, &di, &dci, &px.dc, &mut ddi, &ei, &px.e);
+                        dvm.set(&Cx::new(
+                            with_lane(dd.re, i, ddi.re),
+                            with_lane(dd.im, i, ddi.im),
+                        ));
+                    }
                     let len = jp.apply(&mut di, &dci, &px.dc, nd.lane(i)) as usize;
                     if !px.f64_ok(di.re * di.re + di.im * di.im, F64_LOW) {
                         switch |= 1 << i;
@@ -823,7 +891,7 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             if cycling != 0 {
                 xr = tests.go_round(&mut st, cycling, done);
             }
-            let (_, below) = tests.step::<S>(&mut vm, xr, &st.cur, done);
+            let (_, below) = tests.step::<S, DE>(&mut vm, &mut dvm, xr, &st.cur, done);
             done += 1;
             tried = 0;
             if below != 0 {
@@ -832,6 +900,9 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd>(
             }
         }
         delta = *vm.delta();
+        if DE {
+            deriv = *dvm.get();
+        }
         pending = flagged;
         for i in 0..lanes {
             if active >> i & 1 == 0 {

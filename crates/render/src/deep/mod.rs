@@ -37,15 +37,16 @@ use prepare::*;
 use reference::*;
 use scalar::*;
 
-use crate::engine::{Partial, RenderControl, Span, run_batches, run_rect, smooth_value};
+use crate::engine::{Partial, RenderControl, Span, de_vector, run_batches, run_rect, smooth_value};
 use crate::lanes::Simd;
 use crate::start::{Coef, CommonStart, StartBounds, common_start};
 use crate::view::{Plane, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
+use jungck_core::dual::{self, Dual};
 use jungck_core::perturb::{
-    Bla, BlaSettings, BlaTable, Coefs, DeltaMachine, F64Jump, PeriodDetector, RefStep, Rung,
-    nucleus_offset, quad_step,
+    Bla, BlaSettings, BlaTable, Coefs, DeltaMachine, Deriv, F64Jump, PeriodDetector, RefStep, Rung,
+    nucleus_offset, quad_step, quad_step_deriv,
 };
 use jungck_core::poly::{CriticalPoints, aberth};
 use jungck_core::real::Real;

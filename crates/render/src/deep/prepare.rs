@@ -445,12 +445,11 @@ impl Prepared {
     pub(crate) fn render_rect(
         &self,
         rect: &crate::Rect,
-        counts: &mut [u32],
-        smooth: &mut [f32],
+        bufs: crate::renderer::Buffers<'_>,
         ctl: &RenderControl,
     ) -> Option<u64> {
         let rc = RowCtx::new(self, ctl.cancel);
-        run_rect(rect, counts, smooth, ctl, |spans| self.spans(&rc, spans))
+        run_rect(rect, bufs, ctl, |spans| self.spans(&rc, spans))
     }
 
     pub(super) fn spans(&self, rc: &RowCtx, spans: Vec<Span>) -> u64 {
@@ -512,7 +511,7 @@ impl Prepared {
         impl WithScheme for One<'_> {
             type Output = u32;
             fn run<S: Scheme>(self) -> u32 {
-                mpfr_pixel::<S>(self.0, self.1, self.2).0
+                mpfr_pixel::<S>(self.0, self.1, self.2, false).count
             }
         }
         dispatch(self.spec.params.kind, One(self, row, col))
@@ -740,8 +739,10 @@ impl WithScheme for Rows<'_, '_, '_> {
             .map_init(Memos::new, |memos, sp| {
                 if p.engine == Engine::Mpfr {
                     mpfr_row::<S>(p, sp)
+                } else if sp.de.is_empty() {
+                    deep_row::<S, false>(rc, sp, totals, memos)
                 } else {
-                    deep_row::<S>(rc, sp, totals, memos)
+                    deep_row::<S, true>(rc, sp, totals, memos)
                 }
             })
             .sum()

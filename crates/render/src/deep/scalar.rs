@@ -25,6 +25,13 @@ pub(super) struct Pixel {
     pub(super) bail_sq: f64,
     /// `|Δc|²` if it is too small for `f64` (then it must stay negligible against `δ`).
     pub(super) dc_tiny: Option<f64>,
+    /// `∂x/∂(pixel)`: the orbit's derivative in the pixel's parameter, in units of the pixel
+    /// spacing (kept only when the render makes distance estimates).
+    pub(super) deriv: Cx<Fx>,
+    /// `∂c/∂(pixel)` of its `T`s: the spacing for Mandelbrot images, 0 for Julia images;
+    /// in `f64` 0 where `Δc` is negligible there (`dc_tiny`), as `Δc` itself is.
+    pub(super) e: Cx<Fx>,
+    pub(super) e_f64: Cx<f64>,
     pub(super) corrected: bool,
     pub(super) settled: bool,
     pub(super) steps: u64,
@@ -154,11 +161,16 @@ impl<'a> RowCtx<'a> {
 /// the level, so a failed level 1 means no tree jump; usually answered by the row's
 /// [`JumpMemo`]), the step, one range test. The rebase itself and the glitch tests run only
 /// when a start or critical point is nearer than the reference.
+///
+/// With `DE` the derivative registers `dv_out` step beside the deltas (plain steps through
+/// [`Deriv::step_delta`], jumps through [`jump_deriv`]; a rebase leaves `x`, hence its
+/// derivative, as it is), and the pixel's `deriv` is kept current.
 #[inline(always)]
-pub(super) fn run<'a, S: Scheme, R: Num>(
+pub(super) fn run<'a, S: Scheme, R: Num, const DE: bool>(
     rc: &RowCtx<'a>,
     bail_sq: f64,
     dm_out: &mut DeltaMachine<R>,
+    dv_out: &mut Deriv<R>,
     px: &mut Pixel,
     vector: bool,
     memo: &mut JumpMemo<'a>,
@@ -169,6 +181,12 @@ pub(super) fn run<'a, S: Scheme, R: Num>(
     // A local copy whose address never escapes, so its registers can live in CPU registers.
     let mut dm = dm_out.clone();
     let dm = &mut dm;
+    let mut dv = dv_out.clone();
+    let dv = &mut dv;
+    if DE {
+        dv.set(&Cx::new(R::of_fx(px.deriv.re), R::of_fx(px.deriv.im)));
+        dv.set_seed(&R::seed(px));
+    }
     let p = rc.p;
     let max_iter = p.spec.max_iter;
     let use_bla = p.engine == Engine::Bla;
@@ -324,6 +342,11 @@ pub(super) fn run<'a, S: Scheme, R: Num>(
         }
         if let Some(jp) = jump {
             tmp = *dm.delta();
+            if DE {
+                let mut d = *dv.get();
+                jump_deriv(jp, &tmp, dm.dc(), &px.dc, &mut d, dv.seed(), &px.e);
+                dv.set(&d);
+            }
             let len = jp.apply(&mut tmp, dm.dc(), &px.dc, nd);
             dm.set_delta(&tmp);
             m += len as usize;
@@ -331,7 +354,11 @@ pub(super) fn run<'a, S: Scheme, R: Num>(
             px.bla_steps += u64::from(len);
             px.bla_jumps += 1;
         } else {
-            dm.step::<S>(&orbit[m]);
+            if DE {
+                dv.step_delta::<S>(dm, &orbit[m]);
+            } else {
+                dm.step::<S>(&orbit[m]);
+            }
             m += 1;
             k += 1;
             px.steps += 1;
@@ -352,24 +379,27 @@ pub(super) fn run<'a, S: Scheme, R: Num>(
     (px.k, px.m, px.j) = (k, m, j);
     let dl = dm.delta();
     px.delta = Cx::new(dl.re.fx(), dl.im.fx());
+    if DE {
+        let d = dv.get();
+        px.deriv = Cx::new(d.re.fx(), d.im.fx());
+    }
     exit
 }
 
 /// Runs a pixel in scalar code from its current state, through type changes, until it has a
 /// result or (with `vector`) is ready for plain `f64` steps in a lane (`Exit::Handoff`).
-pub(super) fn drive<'a, S: Scheme>(
+pub(super) fn drive<'a, S: Scheme, const DE: bool>(
     rc: &RowCtx<'a>,
     px: &mut Pixel,
-    d64: &mut DeltaMachine<f64>,
-    dfx: &mut DeltaMachine<Fx>,
+    lm: &mut LaneMachines,
     vector: bool,
     memo: &mut JumpMemo<'a>,
 ) -> Exit {
     loop {
         let e = if px.in_f64() {
-            run::<S, f64>(rc, px.bail_sq, d64, px, vector, memo)
+            run::<S, f64, DE>(rc, px.bail_sq, &mut lm.d64, &mut lm.v64, px, vector, memo)
         } else {
-            run::<S, Fx>(rc, px.bail_sq, dfx, px, false, memo)
+            run::<S, Fx, DE>(rc, px.bail_sq, &mut lm.dfx, &mut lm.vfx, px, false, memo)
         };
         if !matches!(e, Exit::Switch) {
             return e;
@@ -385,8 +415,15 @@ pub(super) fn f64_machine(spec: &RenderSpec, c: (f64, f64)) -> Machine<f64> {
     m
 }
 
-/// A pixel's starting state.
-pub(super) fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u32) -> Pixel {
+/// A pixel's starting state; with `de` its derivative too (the series start's slope, or the
+/// seed of its parameter).
+pub(super) fn start_pixel(
+    p: &Prepared,
+    m64: &mut Machine<f64>,
+    row: u32,
+    col: u32,
+    de: bool,
+) -> Pixel {
     let off = p.offset(row, col);
     // The offset from the references' origin (`Fx` subtracts a zero shift exactly).
     let mut from_origin = off;
@@ -398,13 +435,24 @@ pub(super) fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u
     };
     let c_f64 = pixel_c(p, &off);
     m64.set_c(&c_f64);
-    let (k, m, delta) = match &p.common {
-        Some(cs) => (
-            cs.k,
-            cs.m,
-            cs.delta(if p.mandelbrot { &dc } else { &delta }),
-        ),
-        None => (0, 0, delta),
+    let zero = Cx::new(Fx::ZERO, Fx::ZERO);
+    let h = Cx::new(p.step, Fx::ZERO);
+    // ∂x₀/∂(pixel): 0 for Mandelbrot images (x₀ = z0), the spacing for Julia images.
+    let seed = if p.mandelbrot { zero } else { h };
+    let (k, m, delta, deriv) = match &p.common {
+        Some(cs) => {
+            let off = if p.mandelbrot { &dc } else { &delta };
+            if de {
+                let (d, slope) = cs.delta_and_slope(off);
+                let mut deriv = slope;
+                deriv.re.mul_assign(&p.step);
+                deriv.im.mul_assign(&p.step);
+                (cs.k, cs.m, d, deriv)
+            } else {
+                (cs.k, cs.m, cs.delta(off), zero)
+            }
+        }
+        None => (0, 0, delta, seed),
     };
     let mut ndc = Fx::ZERO;
     dc.norm_sqr_into(&mut ndc);
@@ -428,6 +476,13 @@ pub(super) fn start_pixel(p: &Prepared, m64: &mut Machine<f64>, row: u32, col: u
         dc_tiny,
         c_f64,
         bail_sq: *m64.bailout_sq(),
+        deriv,
+        e: if p.mandelbrot { h } else { zero },
+        e_f64: if p.mandelbrot && dc_tiny.is_none() {
+            Cx::new(p.step.to_f64(), 0.0)
+        } else {
+            Cx::new(0.0, 0.0)
+        },
         corrected: false,
         settled: false,
         steps: 0,
@@ -447,7 +502,12 @@ pub(super) fn pixel_c(p: &Prepared, off: &Cx<Fx>) -> Cx<f64> {
     }
 }
 
-/// Count and smooth value of a finished pixel (recomputed in MPFR after a glitch).
+/// What a finished pixel writes: count, smooth value, steps, distance estimate.
+pub(super) type Finished = (u32, f32, u64, [f32; 2]);
+
+/// Count, smooth value and (with `de`) distance estimate of a finished pixel (recomputed in
+/// MPFR after a glitch).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn finish<S: Scheme>(
     p: &Prepared,
     m64: &mut Machine<f64>,
@@ -456,7 +516,8 @@ pub(super) fn finish<S: Scheme>(
     px: &Pixel,
     e: Exit,
     t: &mut Tally,
-) -> (u32, f32, u64) {
+    de: bool,
+) -> Finished {
     let ln_d = (step_degree(&p.spec.params) as f64).ln();
     t.steps += px.steps;
     t.bla_steps += px.bla_steps;
@@ -464,14 +525,23 @@ pub(super) fn finish<S: Scheme>(
     t.corrected += u64::from(px.corrected);
     t.settled += u64::from(px.settled);
     m64.set_c(&px.c_f64);
+    let none = [0.0, 0.0];
     match e {
-        Exit::Escaped(k, x) => (k, smooth_value::<S>(m64, k, x, ln_d), px.steps),
-        Exit::MaxIter => (p.spec.max_iter, f32::NAN, px.steps),
+        Exit::Escaped(k, x) => {
+            let v = if de {
+                de_vector(x, px.deriv.to_f64())
+            } else {
+                none
+            };
+            (k, smooth_value::<S>(m64, k, x, ln_d), px.steps, v)
+        }
+        Exit::MaxIter => (p.spec.max_iter, f32::NAN, px.steps, none),
         _ => {
             t.mpfr += 1;
-            let (k, x, s) = mpfr_pixel::<S>(p, row, col);
-            let sv = x.map_or(f32::NAN, |x| smooth_value::<S>(m64, k, x, ln_d));
-            (k, sv, px.steps + s)
+            let r = mpfr_pixel::<S>(p, row, col, de);
+            let sv =
+                r.x.map_or(f32::NAN, |x| smooth_value::<S>(m64, r.count, x, ln_d));
+            (r.count, sv, px.steps + r.steps, r.de)
         }
     }
 }

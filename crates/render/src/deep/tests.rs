@@ -60,9 +60,15 @@ fn lanes_agree<S: Scheme>(name: &str, spec: &RenderSpec, o: DeepOptions) -> (Pre
                 cols: crate::engine::Cols::ALL,
                 counts: &mut counts,
                 smooth: &mut smooth,
+                de: &mut [],
             };
-            steps +=
-                deep_row_lanes::<S, L>(rc, sp, &totals, plain_steps::<S, L>, &mut Memos::new());
+            steps += deep_row_lanes::<S, L, false>(
+                rc,
+                sp,
+                &totals,
+                plain_steps::<S, L, false>,
+                &mut Memos::new(),
+            );
             all.extend_from_slice(&counts);
             bits.extend(smooth.iter().map(|v| v.to_bits()));
         }
@@ -122,14 +128,18 @@ fn an_escape_seen_in_a_lane_is_the_one_scalar_code_finds() {
     let (mut fast, mut none) = (0, 0);
     for row in 0..spec.view.height {
         for col in 0..spec.view.width {
-            let mut px = start_pixel(&p, &mut m64, row, col);
-            let mut d64 = DeltaMachine::<f64>::new(&spec.params, &px.dc_f64, &());
-            let mut dfx = DeltaMachine::<Fx>::new(&spec.params, &px.dc, &());
+            let mut px = start_pixel(&p, &mut m64, row, col, false);
+            let mut lm = LaneMachines {
+                d64: DeltaMachine::<f64>::new(&spec.params, &px.dc_f64, &()),
+                dfx: DeltaMachine::<Fx>::new(&spec.params, &px.dc, &()),
+                v64: Deriv::new(&spec.params, &Cx::new(0.0, 0.0), &()),
+                vfx: Deriv::new(&spec.params, &Cx::zero(&()), &()),
+            };
             loop {
                 let orbit = &p.reference(px.j).orbit.f64;
                 let seen = px.escape_now(orbit, max_iter);
                 let mut scalar = px.clone();
-                let e = drive::<Picard>(&rc, &mut scalar, &mut d64, &mut dfx, true, &mut memo);
+                let e = drive::<Picard, false>(&rc, &mut scalar, &mut lm, true, &mut memo);
                 match (&seen, &e) {
                     (Some(Exit::Escaped(k, x)), Exit::Escaped(k2, x2)) => {
                         assert_eq!(
@@ -154,9 +164,10 @@ fn an_escape_seen_in_a_lane_is_the_one_scalar_code_finds() {
                 if px.m + 1 >= orbit.len() {
                     continue;
                 }
-                d64.set_delta(&Cx::new(px.delta.re.to_f64(), px.delta.im.to_f64()));
-                d64.step::<Picard>(&orbit[px.m]);
-                let d = d64.delta();
+                lm.d64
+                    .set_delta(&Cx::new(px.delta.re.to_f64(), px.delta.im.to_f64()));
+                lm.d64.step::<Picard>(&orbit[px.m]);
+                let d = lm.d64.delta();
                 px.delta = Cx::new(Fx::from(d.re), Fx::from(d.im));
                 (px.m, px.k) = (px.m + 1, px.k + 1);
             }
@@ -277,7 +288,7 @@ fn settling_off_gives_the_same_counts_from_every_step() {
         };
         let run = |o| {
             let p = Prepared::new(&spec, engine, o, 1 << 30, None).unwrap();
-            let mut partial = Partial::new_unchecked(&spec);
+            let mut partial = Partial::new_unchecked(&spec, false);
             assert!(
                 p.render_into(&mut partial, &RenderControl::default())
                     .unwrap()
