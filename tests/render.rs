@@ -240,3 +240,66 @@ fn vector_engine_equals_the_scalar_machine_bit_for_bit() {
         }
     }
 }
+
+/// One sample of supersampling (`Renderer::displaced`) is the render of the view moved by that
+/// fraction of a pixel: on the f64 engine and on BLA, whose displaced renderer keeps the first
+/// one's references, tables and series start, against a fresh render of the moved view and
+/// against direct MPFR of it. The moves are exact decimals (a quarter of a pixel of 1e-14).
+#[test]
+fn displaced_renderers_render_the_moved_view() {
+    use jungck::render::{Engine, RenderOptions, Renderer};
+    let picard = SchemeParams::new(
+        SchemeKind::Picard,
+        2,
+        "1".parse().unwrap(),
+        "1".parse().unwrap(),
+        "1".parse().unwrap(),
+    )
+    .unwrap();
+    let mann = SchemeParams::new(
+        SchemeKind::Mann,
+        2,
+        "0.6".parse().unwrap(),
+        "1".parse().unwrap(),
+        "1".parse().unwrap(),
+    )
+    .unwrap();
+    // (params, centre, the centre moved right and down by a quarter pixel, radius, iterations)
+    let cases = [
+        (
+            &picard,
+            "-1.759817130804847813610825010561798238244-0.012593310799749865383746631843264858450i",
+            "-1.759817130804845313610825010561798238244-0.012593310799752365383746631843264858450i",
+            "1e-13",
+            4036,
+            Engine::Bla,
+        ),
+        (&mann, "0.3+0.9i", "0.3125+0.8875i", "0.5", 500, Engine::F64),
+    ];
+    for (params, centre, moved, radius, it, engine) in cases {
+        // 20 rows: a pixel is radius / 10, so a quarter pixel is a short decimal.
+        let s = spec(params, mandel(), centre, radius, 32, 20, it);
+        let m = spec(params, mandel(), moved, radius, 32, 20, it);
+        let opts = RenderOptions::engine(engine);
+        let first = Renderer::new(&s, &opts, None).unwrap();
+        let displaced = first.displaced(0.25, 0.25).render().unwrap();
+        let fresh = Renderer::new(&m, &opts, None).unwrap().render().unwrap();
+        let mpfr = Renderer::new(&m, &RenderOptions::engine(Engine::Mpfr), None)
+            .unwrap()
+            .render()
+            .unwrap();
+        let (vs_fresh, vs_mpfr) = (
+            displaced.fraction_differing(&fresh),
+            displaced.fraction_differing(&mpfr),
+        );
+        println!(
+            "{engine:?}: displaced vs fresh {vs_fresh:.4}, vs MPFR {vs_mpfr:.4}, fresh vs MPFR {:.4}",
+            fresh.fraction_differing(&mpfr)
+        );
+        assert!(vs_mpfr <= 0.01 && vs_fresh <= 0.01, "{engine:?}");
+        assert!(displaced.distinct_counts() > 20);
+        // Not the undisplaced image: the move is seen.
+        let centred = first.render().unwrap();
+        assert!(centred.fraction_differing(&displaced) > 0.05, "{engine:?}");
+    }
+}

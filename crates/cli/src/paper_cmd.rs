@@ -8,8 +8,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 use jungck_core::paper::{FIGURES, FigurePlane, PaperFigure, PaperTable, RowCheck, TABLES};
 use jungck_mpfr::Mpfr;
+use jungck_plot::{LinePlot, Series, Style};
 use jungck_render::frame::auto_frame;
-use jungck_render::plot::{LinePlot, Series};
 use jungck_render::write_bytes_atomic;
 use jungck_render::{Plane, RenderSpec};
 use std::fmt::Write as _;
@@ -83,6 +83,7 @@ fn figures(args: &PaperArgs) -> Result<Vec<FigureResult>> {
         let job = Job {
             spec: spec.clone(),
             colouring: Colouring::default(),
+            samples: 1,
         };
         let (png, counts) = render_job(&job)?;
         write_bytes_atomic(&dir.join(format!("{}.png", fig.id)), &png)?;
@@ -213,41 +214,40 @@ fn csv(t: &TableResult) -> String {
     s
 }
 
+/// The table's figure: the paper's printed values as rings and ours printed the same way (the
+/// rounded-then-cut form that matches the paper) as a line through them, so that agreement
+/// shows as every ring threaded; where a value differs the line misses its ring.
 fn plot(t: &TableResult) -> LinePlot {
-    let ours = t
-        .mpfr
-        .iter()
-        .map(|r| {
-            (
-                (r.row - 1) as f64,
-                r.exact_re.parse::<f64>().unwrap_or(f64::NAN).abs(),
-            )
-        })
-        .collect();
-    let printed = t
-        .mpfr
-        .iter()
-        .map(|r| {
-            (
-                (r.row - 1) as f64,
-                r.printed.parse::<f64>().unwrap_or(f64::NAN),
-            )
-        })
-        .collect();
+    let points = |f: &dyn Fn(&jungck_core::paper::RowCheck) -> &str| {
+        t.mpfr
+            .iter()
+            .map(|r| ((r.row - 1) as f64, f(r).parse::<f64>().unwrap_or(f64::NAN)))
+            .collect()
+    };
+    let matched = t.mpfr.iter().filter(|r| r.matches()).count();
     LinePlot {
-        title: format!("{}: |Re x_k| (blue) and the paper (red)", t.table.id),
+        title: format!(
+            "{}: |Re x_k| as printed ({matched} of {} rows agree)",
+            t.table.id,
+            t.mpfr.len()
+        ),
         x_label: "k".into(),
         y_label: "|Re x_k|".into(),
         series: vec![
             Series {
-                points: printed,
+                points: points(&|r| r.printed),
                 color: [210, 40, 40],
-                label: String::new(),
+                label: "the paper".into(),
+                style: Style::Rings,
             },
             Series {
-                points: ours,
+                points: points(&|r| &r.ours),
                 color: [31, 90, 180],
-                label: String::new(),
+                label: format!(
+                    "ours, printed to {} decimals as the paper prints",
+                    t.table.decimals
+                ),
+                style: Style::Line,
             },
         ],
         log_y: false,

@@ -12,9 +12,9 @@ use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::{SchemeKind, SchemeParams};
 use jungck_render::check::{CheckControl, check_against_mpfr};
 use jungck_render::checkpoint;
-use jungck_render::colour::{Colouring, Palette, Scale, colourize};
+use jungck_render::colour::{Colouring, Palette, Scale, Shading};
 use jungck_render::frame::auto_frame;
-use jungck_render::npy::npy_u32;
+use jungck_render::npy::{npy_f32, npy_u32};
 use jungck_render::pngmeta::{PARAMS_KEY, encode_png_with_text, read_png_text};
 use jungck_render::view::default_memory_limit;
 use jungck_render::{
@@ -26,11 +26,58 @@ use std::path::{Path, PathBuf};
 /// Version of the parameter text stored in PNGs; newer files are refused with a clear error.
 const PARAMS_VERSION: u32 = 1;
 
-fn parse_palette(s: &str) -> Result<Palette, String> {
-    s.parse()
+/// A built-in palette's name, or a palette file (TOML, `jungck_render::colour`).
+pub(crate) fn parse_palette(s: &str) -> Result<Palette, String> {
+    if let Some(p) = Palette::built_in(s) {
+        return Ok(p);
+    }
+    let path = Path::new(s);
+    if path.extension().is_none_or(|e| e != "toml") && !path.exists() {
+        return Err(format!(
+            "must be one of {} or a palette file (.toml)",
+            Palette::NAMES.join(", ")
+        ));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read the palette file {s}: {e}"))?;
+    let name = path
+        .file_stem()
+        .and_then(|n| n.to_str())
+        .unwrap_or("custom");
+    Palette::from_toml(&text, name).map_err(|e| format!("the palette file {s} {e}"))
 }
 fn parse_scale(s: &str) -> Result<Scale, String> {
     s.parse()
+}
+/// Most samples per pixel: past this the image converges far below an 8-bit step anyway.
+pub const MAX_SAMPLES: u64 = 256;
+
+fn parse_samples(s: &str) -> Result<u32, String> {
+    crate::args::parse_whole(s, 1, MAX_SAMPLES, "").map(|v| v as u32)
+}
+fn parse_shading(s: &str) -> Result<Shading, String> {
+    s.parse()
+}
+fn parse_angle(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v.abs() <= 360.0 => Ok(v),
+        _ => Err("must be an angle in degrees from -360 to 360, e.g. 45".into()),
+    }
+}
+fn parse_strength(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (0.0..=100.0).contains(&v) => Ok(v),
+        _ => Err("must be a number from 0 to 100, e.g. 1".into()),
+    }
+}
+
+/// `--period`'s default for a scale: iterations per cycle (linear), cycles per 8 units of
+/// `ln(1+ν)` (log), a factor on the automatic number of cycles (auto).
+fn default_period(scale: Scale) -> f64 {
+    match scale {
+        Scale::Auto => 1.0,
+        _ => 32.0,
+    }
 }
 
 /// Options shared by both planes.
@@ -54,15 +101,32 @@ pub struct ImageArgs {
     /// Escape radius; only a value above the proven radius takes effect.
     #[arg(long, value_parser = parse_positive, allow_hyphen_values = true)]
     pub bailout: Option<Decimal>,
-    /// classic, fire, ocean or grey.
+    /// classic, fire, ocean, grey, or a palette file (a TOML gradient: see docs/colour.md).
     #[arg(long, default_value = "classic", value_parser = parse_palette)]
     pub palette: Palette,
-    /// linear, log or histogram.
-    #[arg(long, default_value = "histogram", value_parser = parse_scale)]
+    /// auto (cycles over the log of the escape time above the view's smallest, as many as
+    /// its spread calls for), linear, log or histogram (the look of jungck before auto).
+    #[arg(long, default_value = "auto", value_parser = parse_scale)]
     pub scale: Scale,
-    /// Iterations per palette cycle (linear scale; cycles per 8 units of ln(1+count) for log).
-    #[arg(long, default_value = "32", value_parser = parse_period, allow_hyphen_values = true)]
-    pub period: f64,
+    /// Iterations per palette cycle (linear scale, default 32), cycles per 8 units of
+    /// ln(1+count) (log, default 32), or a factor on the automatic cycles (auto, default 1).
+    #[arg(long, value_parser = parse_period, allow_hyphen_values = true)]
+    pub period: Option<f64>,
+    /// Shade the palette's colour: counts (none), de (darker towards the set by the distance
+    /// estimate in pixels) or slope (relief lighting from the distance estimate).
+    #[arg(long, default_value = "counts", value_parser = parse_shading)]
+    pub colour: Shading,
+    /// Samples per pixel (1 to 256): the pixel's centre and K−1 more at fixed offsets inside
+    /// it, coloured and averaged in linear light. The counts, --de and --exr outputs keep the
+    /// centre sample. On deep views every sample reuses the references and tables.
+    #[arg(long, default_value = "1", value_parser = parse_samples, allow_hyphen_values = true)]
+    pub samples: u32,
+    /// slope: where the light comes from, degrees counter-clockwise from the image's right.
+    #[arg(long, default_value = "45", value_parser = parse_angle, allow_hyphen_values = true)]
+    pub light_angle: f64,
+    /// slope: how strongly slopes are lit and shaded (0 = flat).
+    #[arg(long, default_value = "1", value_parser = parse_strength, allow_hyphen_values = true)]
+    pub light_strength: f64,
     /// The PNG to write (atomically; through a symbolic link to its target; `-` for standard
     /// output).
     #[arg(long, allow_hyphen_values = true)]
@@ -71,6 +135,15 @@ pub struct ImageArgs {
     /// standard output).
     #[arg(long, allow_hyphen_values = true)]
     pub counts: Option<PathBuf>,
+    /// Also write each pixel's distance estimate to the set, in pixels (0 inside), as a NumPy
+    /// <f4 array of shape (height, width) (`-` for standard output).
+    #[arg(long, allow_hyphen_values = true)]
+    pub de: Option<PathBuf>,
+    /// Also write the raw channels as OpenEXR in the deep-zoom tools' conventions (N, NF, DEX,
+    /// DEY; the parameters in the header), to colour in zoomasm and the like (`-` for standard
+    /// output).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exr: Option<PathBuf>,
     /// Take every render parameter from this file (written by --save-params; coordinates as
     /// strings, so no digit is lost); options that would contradict it are refused.
     #[arg(long)]
@@ -220,6 +293,12 @@ pub struct RerenderArgs {
     /// Also write the raw counts (`-` for standard output).
     #[arg(long, allow_hyphen_values = true)]
     pub counts: Option<PathBuf>,
+    /// Also write the distance estimates in pixels (`-` for standard output).
+    #[arg(long, allow_hyphen_values = true)]
+    pub de: Option<PathBuf>,
+    /// Also write the raw channels as OpenEXR (`-` for standard output).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exr: Option<PathBuf>,
     /// Write the image's parameters to this file (`-` for standard output).
     #[arg(long, allow_hyphen_values = true)]
     pub save_params: Option<PathBuf>,
@@ -309,6 +388,8 @@ fn install_interrupt_handler() {
 pub struct Job {
     pub spec: RenderSpec,
     pub colouring: Colouring,
+    /// Samples per pixel, averaged in linear light (`--samples`).
+    pub samples: u32,
 }
 
 impl Job {
@@ -341,11 +422,25 @@ impl Job {
         if let Some(b) = &s.bailout {
             lines.push(("bailout", b.to_string()));
         }
+        let col = &self.colouring;
+        lines.push(("palette", col.palette.name().to_string()));
+        if !col.palette.is_built_in() {
+            lines.push(("gradient", col.palette.to_line()));
+        }
         lines.extend([
-            ("palette", self.colouring.palette.name().to_string()),
-            ("scale", self.colouring.scale.name().to_string()),
-            ("period", format!("{}", self.colouring.period)),
+            ("scale", col.scale.name().to_string()),
+            ("period", format!("{}", col.period)),
         ]);
+        if col.shading != Shading::Counts {
+            lines.push(("colour", col.shading.name().to_string()));
+        }
+        if self.samples > 1 {
+            lines.push(("samples", self.samples.to_string()));
+        }
+        if col.shading == Shading::Slope {
+            lines.push(("light_angle", format!("{}", col.light_angle)));
+            lines.push(("light_strength", format!("{}", col.light_strength)));
+        }
         lines
             .into_iter()
             .map(|(k, v)| format!("{k} = \"{v}\"\n"))
@@ -373,10 +468,32 @@ impl Job {
             };
             map.insert(k.clone(), v);
         }
-        const KNOWN: [&str; 20] = [
-            "version", "plane", "scheme", "n", "alpha", "beta", "gamma", "jungck_s", "jungck_t",
-            "c", "z0", "center", "radius", "width", "height", "max_iter", "bailout", "palette",
-            "scale", "period",
+        const KNOWN: [&str; 25] = [
+            "version",
+            "plane",
+            "scheme",
+            "n",
+            "alpha",
+            "beta",
+            "gamma",
+            "jungck_s",
+            "jungck_t",
+            "c",
+            "z0",
+            "center",
+            "radius",
+            "width",
+            "height",
+            "max_iter",
+            "bailout",
+            "palette",
+            "gradient",
+            "scale",
+            "period",
+            "colour",
+            "light_angle",
+            "light_strength",
+            "samples",
         ];
         if let Some(k) = map.keys().find(|k| !KNOWN.contains(&k.as_str())) {
             return Err(UsageError(format!(
@@ -427,11 +544,30 @@ impl Job {
             Some(b) => Some(parse_positive(b).map_err(|e| bad("bailout", e))?),
             None => None,
         };
+        let name = get("palette")?;
+        let palette = match map.get("gradient") {
+            Some(g) => Palette::from_line(&name, g).map_err(|e| bad("gradient", e))?,
+            None => Palette::built_in(&name).ok_or_else(|| {
+                bad(
+                    "palette",
+                    format!(
+                        "{name:?} is not built in ({}) and no gradient is stored",
+                        Palette::NAMES.join(", ")
+                    ),
+                )
+            })?,
+        };
+        let opt = |k: &str, default: &str| map.get(k).cloned().unwrap_or_else(|| default.into());
         let colouring = Colouring {
-            palette: parse_palette(&get("palette")?).map_err(|e| bad("palette", e))?,
+            palette,
             scale: parse_scale(&get("scale")?).map_err(|e| bad("scale", e))?,
             period: parse_period(&get("period")?).map_err(|e| bad("period", e))?,
             interior: [0, 0, 0],
+            shading: parse_shading(&opt("colour", "counts")).map_err(|e| bad("colour", e))?,
+            light_angle: parse_angle(&opt("light_angle", "45"))
+                .map_err(|e| bad("light_angle", e))?,
+            light_strength: parse_strength(&opt("light_strength", "1"))
+                .map_err(|e| bad("light_strength", e))?,
         };
         Ok(Job {
             spec: RenderSpec {
@@ -442,16 +578,24 @@ impl Job {
                 bailout,
             },
             colouring,
+            samples: parse_samples(&opt("samples", "1")).map_err(|e| bad("samples", e))?,
         })
     }
 }
 
-/// The PNG bytes (with parameters) and the counts of a finished render.
+/// The PNG bytes (with parameters) and the counts of a finished render (one sample per pixel).
 pub fn encode_job(job: &Job, counts: &jungck_render::Counts) -> Result<Vec<u8>> {
-    let img = colourize(counts, &job.colouring);
+    encode_image(
+        job,
+        &jungck_render::colour::colourize(counts, &job.colouring),
+    )
+}
+
+/// The PNG bytes of a coloured image of `job`, with its parameters.
+pub fn encode_image(job: &Job, img: &image::RgbImage) -> Result<Vec<u8>> {
     let text = job.to_text();
     let software = format!("jungck {}", env!("CARGO_PKG_VERSION"));
-    encode_png_with_text(&img, &[(PARAMS_KEY, &text), ("Software", &software)])
+    encode_png_with_text(img, &[(PARAMS_KEY, &text), ("Software", &software)])
         .map_err(|e| anyhow::anyhow!("PNG encoding failed: {e}"))
 }
 
@@ -489,7 +633,7 @@ impl RunArgs {
 
 /// The checkpoint of an interrupted render of `job` if `--resume` asks for it and there is
 /// one; an empty render otherwise.
-fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs) -> Result<Partial> {
+fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs, de: bool) -> Result<Partial> {
     if run.resume {
         match std::fs::read(cp) {
             Ok(bytes) => {
@@ -500,6 +644,16 @@ fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs) -> Result<Parti
                         "{} belongs to a different render (its parameters differ from this \
                          command's); delete it or repeat the original command",
                         cp.display()
+                    ))
+                    .into());
+                }
+                if p.counts.de.is_empty() == de {
+                    return Err(UsageError(format!(
+                        "{} was saved {} distance estimates; repeat the original command \
+                         ({} --de and shading by them) or delete it",
+                        cp.display(),
+                        if de { "without" } else { "with" },
+                        if de { "without" } else { "with" }
                     ))
                     .into());
                 }
@@ -516,7 +670,7 @@ fn resume_state(job: &Job, cp: &Path, text: &str, run: &RunArgs) -> Result<Parti
             Err(e) => return Err(UsageError(format!("cannot read {}: {e}", cp.display())).into()),
         }
     }
-    Ok(Partial::new_unchecked(&job.spec, false))
+    Ok(Partial::new_unchecked(&job.spec, de))
 }
 
 /// What a render writes, by the options that name it.
@@ -524,6 +678,8 @@ struct Outputs<'a> {
     /// The PNG.
     out: &'a Path,
     counts: Option<&'a Path>,
+    de: Option<&'a Path>,
+    exr: Option<&'a Path>,
     save_params: Option<&'a Path>,
 }
 
@@ -534,6 +690,8 @@ impl Outputs<'_> {
     fn check(&self, run: &RunArgs) -> Result<Option<std::path::PathBuf>, UsageError> {
         let mut list = vec![("--out", self.out)];
         list.extend(self.counts.map(|p| ("--counts", p)));
+        list.extend(self.de.map(|p| ("--de", p)));
+        list.extend(self.exr.map(|p| ("--exr", p)));
         list.extend(self.save_params.map(|p| ("--save-params", p)));
         if run.check_mpfr.is_some() {
             list.push(("--check-mpfr (its report)", crate::args::printed()));
@@ -563,7 +721,8 @@ const NO_CHECKPOINT: &str = "the image is streamed, not a file, so no checkpoint
 fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
     let cp = outs.check(run)?;
     save_params(job, outs.save_params)?;
-    let opts = run.render_options();
+    let mut opts = run.render_options();
+    opts.de = outs.de.is_some() || outs.exr.is_some() || job.colouring.shading.needs_de();
     let text = job.to_text();
     // The image's size and memory first: the checkpoint is read into an image of the view.
     job.spec
@@ -571,8 +730,8 @@ fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
         .validate_common(opts.memory_limit)
         .map_err(|e| UsageError(e.to_string()))?;
     let mut partial = match &cp {
-        Some(cp) => resume_state(job, cp, &text, run)?,
-        None => Partial::new_unchecked(&job.spec, false),
+        Some(cp) => resume_state(job, cp, &text, run, opts.de)?,
+        None => Partial::new_unchecked(&job.spec, opts.de),
     };
     install_interrupt_handler();
     let start = std::time::Instant::now();
@@ -643,9 +802,10 @@ fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
         }
         .into());
     }
-    let render_secs = start.elapsed().as_secs_f64();
     let counts = partial.into_counts();
-    let png = encode_job(job, &counts)?;
+    let img = supersample(job, &renderer, &counts, run)?;
+    let render_secs = start.elapsed().as_secs_f64();
+    let png = encode_image(job, &img)?;
     // A reader of standard output that stopped early does not keep the other outputs from
     // being written; the run then ends as quietly as a Unix filter does.
     let mut closed = None;
@@ -658,6 +818,21 @@ fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
     };
     if let Some(p) = outs.counts {
         write(p, &npy_u32(&counts.counts, counts.height, counts.width))?;
+    }
+    if let Some(p) = outs.de {
+        write(
+            p,
+            &npy_f32(&counts.de_lengths(), counts.height, counts.width),
+        )?;
+    }
+    if let Some(p) = outs.exr {
+        let bytes = jungck_render::rawexr::encode(&counts, &text).map_err(|message| {
+            jungck_render::OutputError::Encode {
+                path: p.to_path_buf(),
+                message,
+            }
+        })?;
+        write(p, &bytes)?;
     }
     write(outs.out, &png)?;
     if let Some(cp) = &cp {
@@ -683,6 +858,52 @@ fn write_outputs(job: &Job, outs: &Outputs, run: &RunArgs) -> Result<()> {
         check_mpfr(job, run, &counts, n, opts.memory_limit)?;
     }
     Ok(())
+}
+
+/// The image of a finished render: its counts' colours, averaged with `job.samples − 1` more
+/// samples per pixel at [`sample_offset`]s, each rendered on `renderer`'s references
+/// ([`Renderer::displaced`]) and added as it finishes. Interrupted, nothing is written; a
+/// checkpoint of the centre samples that is already on disk stays for `--resume`.
+fn supersample(
+    job: &Job,
+    renderer: &Renderer,
+    counts: &jungck_render::Counts,
+    run: &RunArgs,
+) -> Result<image::RgbImage> {
+    use jungck_render::colour::{Samples, sample_offset};
+    let mut acc = Samples::new(counts, &job.colouring);
+    let extra = job.samples.saturating_sub(1);
+    let start = std::time::Instant::now();
+    let bar = std::sync::OnceLock::<indicatif::ProgressBar>::new();
+    for i in 1..=extra {
+        let (dx, dy) = sample_offset(i);
+        let r = renderer.displaced(dx, dy);
+        let mut p = r.partial();
+        let ctl = RenderControl {
+            cancel: Some(&CANCEL),
+            ..RenderControl::default()
+        };
+        let complete = r
+            .render_into(&mut p, &ctl)
+            .map_err(|e| UsageError(e.to_string()))?;
+        if !complete {
+            return Err(Interrupted {
+                done: (i - 1) as usize,
+                total: extra as usize,
+                checkpoint: Err("interrupted while supersampling: the samples are redone"),
+            }
+            .into());
+        }
+        acc.add(&p.into_counts());
+        if !run.quiet && start.elapsed().as_secs_f64() > 1.0 {
+            bar.get_or_init(|| progress_bar(extra as usize, "samples"))
+                .set_position(u64::from(i));
+        }
+    }
+    if let Some(b) = bar.get() {
+        b.finish_and_clear();
+    }
+    Ok(acc.image())
 }
 
 /// Says so when references beyond the first `already` reported ran without a BLA table
@@ -842,19 +1063,43 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
     Ok(Job {
         spec,
         colouring: Colouring {
-            palette: image.palette,
+            palette: image.palette.clone(),
             scale: image.scale,
-            period: image.period,
+            period: image.period.unwrap_or_else(|| default_period(image.scale)),
             interior: [0, 0, 0],
+            shading: image.colour,
+            light_angle: image.light_angle,
+            light_strength: image.light_strength,
         },
+        samples: image.samples,
     })
 }
 
 /// Options that a parameter file fixes: giving one of them with --params is refused, so that
 /// nothing the user typed is silently ignored.
-const FROM_PARAMS: [&str; 18] = [
-    "scheme", "n", "alpha", "beta", "gamma", "s", "t", "center", "radius", "width", "height",
-    "max_iter", "bailout", "palette", "scale", "period", "z0", "c",
+const FROM_PARAMS: [&str; 22] = [
+    "scheme",
+    "n",
+    "alpha",
+    "beta",
+    "gamma",
+    "s",
+    "t",
+    "center",
+    "radius",
+    "width",
+    "height",
+    "max_iter",
+    "bailout",
+    "palette",
+    "scale",
+    "period",
+    "z0",
+    "c",
+    "colour",
+    "light_angle",
+    "light_strength",
+    "samples",
 ];
 
 fn plane_job(image: &ImageArgs, plane: Plane, given: &[&str]) -> Result<Job> {
@@ -887,6 +1132,8 @@ fn run_image(image: &ImageArgs, job: &Job, default_out: &str) -> Result<()> {
     let outs = Outputs {
         out: &out,
         counts: image.counts.as_deref(),
+        de: image.de.as_deref(),
+        exr: image.exr.as_deref(),
         save_params: image.save_params.as_deref(),
     };
     write_outputs(job, &outs, &image.run)?;
@@ -980,6 +1227,8 @@ pub fn rerender(a: &RerenderArgs) -> Result<()> {
     let outs = Outputs {
         out: &out,
         counts: a.counts.as_deref(),
+        de: a.de.as_deref(),
+        exr: a.exr.as_deref(),
         save_params: a.save_params.as_deref(),
     };
     write_outputs(&job, &outs, &a.run)?;
@@ -1014,6 +1263,7 @@ mod fuzz {
                 max_iter: 777,
                 bailout: Some("100".parse().unwrap()),
             },
+            samples: 1,
             colouring: Colouring::default(),
         }
     }

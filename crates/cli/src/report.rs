@@ -6,7 +6,7 @@ use jungck_core::decimal::ComplexDecimal;
 use jungck_core::orbit::{OrbitOptions, Outcome, orbit};
 use jungck_core::paper::{printed_form, typed_form};
 use jungck_core::real::Real;
-use jungck_render::plot::{LinePlot, Series};
+use jungck_plot::{LinePlot, Series, Style};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 
@@ -253,6 +253,7 @@ impl OrbitReport {
                 points: self.rows.iter().map(|r| (r.k as f64, r.abs_f64)).collect(),
                 color: [31, 90, 180],
                 label: String::new(),
+                style: Style::Line,
             }],
             log_y: false,
             width: 900,

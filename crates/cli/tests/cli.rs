@@ -790,7 +790,11 @@ fn parameter_files_round_trip_and_refuse_what_they_cannot_honour() {
             text.replace("version = \"1\"", "version = \"2\""),
             "newer jungck",
         ),
-        (format!("{text}colour = \"red\"\n"), "unknown parameter"),
+        (format!("{text}hue = \"red\"\n"), "unknown parameter"),
+        (
+            format!("{text}colour = \"red\"\n"),
+            "must be one of counts, de, slope",
+        ),
         (text.replace("n = \"3\"", "n = \"99\""), "2 <= n <= 64"),
         (
             "width = [1, 2]\n".to_string(),
@@ -1001,5 +1005,293 @@ fn min_agreement_turns_a_failed_mpfr_check_into_exit_status_3() {
         "{}",
         stderr(&alone)
     );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A `.npy` of `<f4` written by `--de`: its shape and values.
+fn read_npy_f32(bytes: &[u8]) -> (Vec<usize>, Vec<f32>) {
+    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
+    let hl = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + hl]).unwrap();
+    assert!(header.contains("'descr': '<f4'"), "{header}");
+    let shape = header
+        .split("'shape': (")
+        .nth(1)
+        .unwrap()
+        .split(')')
+        .next()
+        .unwrap();
+    let dims = shape
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| s.trim().parse().unwrap())
+        .collect();
+    let data = bytes[10 + hl..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    (dims, data)
+}
+
+#[test]
+fn distance_estimates_shading_and_samples_are_deterministic_and_follow_the_counts() {
+    let d = scratch("de");
+    let s = |p: &PathBuf| p.to_string_lossy().into_owned();
+    // A shallow view (f64) and a deep one (BLA), each at one and two threads.
+    let shallow = [
+        "mandelbrot",
+        "--width",
+        "48",
+        "--height",
+        "32",
+        "--max-iter",
+        "300",
+    ];
+    let deep = [
+        "mandelbrot",
+        "--scheme",
+        "picard",
+        "--center=0+1i",
+        "--radius",
+        "1e-40",
+        "--width",
+        "48",
+        "--height",
+        "32",
+        "--max-iter",
+        "2000",
+    ];
+    for (name, view) in [("shallow", &shallow[..]), ("deep", &deep[..])] {
+        let mut outs: Vec<Vec<Vec<u8>>> = Vec::new();
+        for threads in ["1", "2"] {
+            let (png, de, counts, plain) = (
+                d.join(format!("{name}-{threads}.png")),
+                d.join(format!("{name}-{threads}-de.npy")),
+                d.join(format!("{name}-{threads}-counts.npy")),
+                d.join(format!("{name}-{threads}-plain.npy")),
+            );
+            let mut a: Vec<&str> = view.to_vec();
+            let (ps, ds, cs, ls) = (s(&png), s(&de), s(&counts), s(&plain));
+            a.extend([
+                "--colour",
+                "slope",
+                "--samples",
+                "4",
+                "--out",
+                &ps,
+                "--de",
+                &ds,
+                "--counts",
+                &cs,
+                "-q",
+            ]);
+            let o = jungck_env(&a, threads);
+            assert!(o.status.success(), "{name}: {}", stderr(&o));
+            // Without estimates or samples: the same counts.
+            let mut b: Vec<&str> = view.to_vec();
+            let junk = s(&d.join("junk.png"));
+            b.extend(["--out", &junk, "--counts", &ls, "-q"]);
+            assert!(jungck_env(&b, threads).status.success());
+            assert_eq!(
+                std::fs::read(&counts).unwrap(),
+                std::fs::read(&plain).unwrap()
+            );
+            outs.push(
+                [png, de, counts]
+                    .iter()
+                    .map(|p| std::fs::read(p).unwrap())
+                    .collect(),
+            );
+        }
+        assert_eq!(
+            outs[0], outs[1],
+            "{name}: the same bytes at 1 and 2 threads"
+        );
+        let (shape, de) = read_npy_f32(&outs[0][1]);
+        assert_eq!(shape, vec![32, 48]);
+        let c = &outs[0][2];
+        let start = 10 + u16::from_le_bytes([c[8], c[9]]) as usize;
+        let counts: Vec<u32> = c[start..]
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        let top = if name == "deep" { 2000 } else { 300 };
+        for (k, e) in counts.iter().zip(&de) {
+            assert_eq!(*k == top, *e == 0.0, "{name}: count {k}, estimate {e}");
+            assert!(e.is_finite() && *e >= 0.0);
+        }
+        assert!(de.iter().any(|&e| e > 0.0 && e < 1.0) && de.iter().any(|&e| e > 2.0));
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn palette_files_render_and_rerender_and_bad_ones_are_refused() {
+    let d = scratch("palettes");
+    let s = |p: &PathBuf| p.to_string_lossy().into_owned();
+    let good = d.join("sunset.toml");
+    std::fs::write(
+        &good,
+        "stops = [[0.0, \"#1a0633\"], [0.3, \"#d1345b\"], [0.6, \"#ffb347\"]]\n",
+    )
+    .unwrap();
+    let (png, again) = (d.join("p.png"), d.join("again.png"));
+    let view = ["julia", "--width", "40", "--height", "30", "-q"];
+    let mut a: Vec<String> = view.iter().map(|v| v.to_string()).collect();
+    a.extend(["--palette".into(), s(&good), "--out".into(), s(&png)]);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    let o = jungck(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The gradient lives in the PNG: rerendering needs no palette file.
+    std::fs::remove_file(&good).unwrap();
+    let o = jungck(&["rerender", &s(&png), "--out", &s(&again), "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&png).unwrap(), std::fs::read(&again).unwrap());
+    let keep = std::fs::read(&png).unwrap();
+    let bad = d.join("bad.toml");
+    for (text, want) in [
+        ("stops = [[0.0, \"#000000\"]]", "at least two"),
+        ("stops = [[0.0, \"#000000\"], [0.5, \"blue\"]]", "#rrggbb"),
+        (
+            "stops = [[0.5, \"#000000\"], [0.2, \"#ffffff\"]]",
+            "must increase",
+        ),
+        ("not toml at all", "not a palette file"),
+    ] {
+        std::fs::write(&bad, text).unwrap();
+        let o = jungck(&["julia", "--palette", &s(&bad), "--out", &s(&png), "-q"]);
+        assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{text}: {}", stderr(&o));
+        assert_eq!(std::fs::read(&png).unwrap(), keep, "nothing written");
+    }
+    let missing = s(&d.join("missing.toml"));
+    let o = jungck(&["julia", "--palette", &missing, "--out", &s(&png)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("cannot read the palette file"),
+        "{}",
+        stderr(&o)
+    );
+    for (n, want) in [("0", "from 1 to 256"), ("10000", "from 1 to 256")] {
+        let o = jungck(&["julia", "--samples", n, "--out", &s(&png), "-q"]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{}", stderr(&o));
+        assert_eq!(std::fs::read(&png).unwrap(), keep);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Whether the Python `OpenEXR` package is there to read our files independently; `.ci/run`
+/// installs it and sets `JUNGCK_REQUIRE_OPENEXR`, so CI never skips the check.
+fn python_openexr() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import OpenEXR, numpy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("JUNGCK_REQUIRE_OPENEXR").is_none(),
+            "JUNGCK_REQUIRE_OPENEXR is set but python3 cannot import OpenEXR and numpy"
+        );
+        eprintln!("skipped the OpenEXR reader: pip install OpenEXR numpy");
+    }
+    ok
+}
+
+#[test]
+fn exr_holds_the_raw_channels_of_the_npy_outputs_at_any_thread_count() {
+    let d = scratch("exr");
+    let s = |p: &PathBuf| p.to_string_lossy().into_owned();
+    let view = [
+        "mandelbrot",
+        "--scheme",
+        "jungck-ishikawa",
+        "--width",
+        "40",
+        "--height",
+        "30",
+        "--max-iter",
+        "3000",
+        "-q",
+    ];
+    let mut files: Vec<Vec<u8>> = Vec::new();
+    let (exr_path, counts, de, png) = (
+        d.join("raw.exr"),
+        d.join("counts.npy"),
+        d.join("de.npy"),
+        d.join("p.png"),
+    );
+    for threads in ["1", "2"] {
+        let mut a: Vec<String> = view.iter().map(|v| v.to_string()).collect();
+        for (k, p) in [
+            ("--exr", &exr_path),
+            ("--counts", &counts),
+            ("--de", &de),
+            ("--out", &png),
+        ] {
+            a.extend([k.to_string(), s(p)]);
+        }
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = jungck_env(&a, threads);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let bytes = std::fs::read(&exr_path).unwrap();
+        if let Some(first) = files.first() {
+            assert!(*first == bytes, "the same EXR bytes at 1 and 2 threads");
+        }
+        files.push(bytes);
+    }
+    // Our own reading: every channel against the NPY outputs.
+    let raw = jungck_render::rawexr::decode(&files[0]).unwrap();
+    assert_eq!(
+        (raw.width, raw.height, raw.iterations),
+        (40, 30, Some(3000))
+    );
+    let (n, nf) = (raw.n, raw.nf);
+    let (dex, dey): (Vec<f32>, Vec<f32>) =
+        raw.de.unwrap().into_iter().map(|v| (v[0], v[1])).unzip();
+    let (shape, lengths) = read_npy_f32(&std::fs::read(&de).unwrap());
+    assert_eq!(shape, [30, 40]);
+    let c = std::fs::read(&counts).unwrap();
+    let start = 10 + u16::from_le_bytes([c[8], c[9]]) as usize;
+    let k: Vec<u32> = c[start..]
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    let mut escaped = 0;
+    for i in 0..k.len() {
+        if k[i] == 3000 {
+            assert_eq!((n[i], nf[i], dex[i], dey[i]), (u32::MAX, 0.0, 0.0, 0.0));
+            continue;
+        }
+        escaped += 1;
+        let smooth = f64::from(n[i]) + f64::from(nf[i]);
+        assert!((0.0..1.0).contains(&nf[i]), "NF {}", nf[i]);
+        assert!(smooth >= f64::from(k[i]) && smooth < f64::from(k[i]) + 64.0);
+        let len = dex[i].hypot(dey[i]);
+        assert!(
+            (len - lengths[i]).abs() <= 1e-6 * lengths[i],
+            "{len} {}",
+            lengths[i]
+        );
+    }
+    assert!(escaped > 100 && escaped < k.len(), "{escaped} escaped");
+    // An independent reader: the OpenEXR library through Python.
+    if python_openexr() {
+        let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/exr/check.py");
+        let o = Command::new("python3")
+            .arg(script)
+            .args([s(&exr_path), s(&counts), s(&de), "3000".into()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+        println!("{}", stdout(&o));
+    }
+    // An EXR that cannot be written: refused before the render, nothing written.
+    let keep = std::fs::read(&png).unwrap();
+    let nowhere = s(&d.join("missing/raw.exr"));
+    let o = jungck(&["julia", "--exr", &nowhere, "--out", &s(&png), "-q"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("raw.exr: directory"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&png).unwrap(), keep);
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -96,7 +96,10 @@ impl<'a> Kernel<'a> {
             mandelbrot,
             c,
             z0,
-            center: spec.view.center_f64(),
+            center: {
+                let (c, s, o) = (spec.view.center_f64(), spec.view.step(), opts.subpixel);
+                (c.0 + o.0 * s, c.1 - o.1 * s)
+            },
             step: spec.view.step(),
             transform: opts.transform,
             bailout: spec.bailout.as_ref().map(f),
@@ -155,6 +158,9 @@ pub struct EngineOptions {
     pub detect_cycles: bool,
     /// Which kernel to run (tests compare them; they must agree bit for bit).
     pub isa: Isa,
+    /// Every pixel's point displaced by this many pixels (right, down): one sample of
+    /// supersampling ([`crate::Renderer::displaced`]).
+    pub subpixel: (f64, f64),
 }
 
 impl Default for EngineOptions {
@@ -163,6 +169,7 @@ impl Default for EngineOptions {
             transform: Transform::IDENTITY,
             detect_cycles: true,
             isa: Isa::Auto,
+            subpixel: (0.0, 0.0),
         }
     }
 }

@@ -1,5 +1,5 @@
-//! Pixels and files: the f64 escape-time engine, colouring, image and array outputs that never
-//! lose earlier work, and the plots of jungck.
+//! Pixels and files: the f64 and deep escape-time engines, colouring, and the image, array
+//! and EXR outputs that never lose earlier work.
 //!
 //! The deep engines (`deep`) take their reference orbits from `jungck-mpfr`; this crate never
 //! uses rug directly (see `docs/ARCHITECTURE.md`).
@@ -9,13 +9,12 @@ pub mod checkpoint;
 pub mod colour;
 pub mod deep;
 pub mod engine;
-pub mod font;
 pub mod frame;
 pub mod lanes;
 pub mod npy;
 pub mod output;
-pub mod plot;
 pub mod pngmeta;
+pub mod rawexr;
 pub mod renderer;
 pub mod start;
 pub mod symmetry;

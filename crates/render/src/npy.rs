@@ -1,14 +1,29 @@
-//! NumPy `.npy` (format version 1.0) for the raw counts: `<u4`, C order, shape `(height, width)`.
+//! NumPy `.npy` (format version 1.0) for the raw counts (`<u4`) and distance estimates
+//! (`<f4`): C order, shape `(height, width)`.
 
 /// The bytes of a `.npy` file holding `data` as a `(height, width)` array of little-endian `u32`.
 pub fn npy_u32(data: &[u32], height: u32, width: u32) -> Vec<u8> {
+    npy("<u4", data.iter().map(|v| v.to_le_bytes()), height, width)
+}
+
+/// The bytes of a `.npy` file holding `data` as a `(height, width)` array of little-endian `f32`.
+pub fn npy_f32(data: &[f32], height: u32, width: u32) -> Vec<u8> {
+    npy("<f4", data.iter().map(|v| v.to_le_bytes()), height, width)
+}
+
+fn npy(
+    descr: &str,
+    data: impl ExactSizeIterator<Item = [u8; 4]>,
+    height: u32,
+    width: u32,
+) -> Vec<u8> {
     assert_eq!(
         data.len(),
         height as usize * width as usize,
         "shape matches the data"
     );
     let dict =
-        format!("{{'descr': '<u4', 'fortran_order': False, 'shape': ({height}, {width}), }}");
+        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': ({height}, {width}), }}");
     // Magic (6) + version (2) + header length (2) + dict + padding + '\n', a multiple of 64.
     let unpadded = 10 + dict.len() + 1;
     let pad = (64 - unpadded % 64) % 64;
@@ -20,7 +35,7 @@ pub fn npy_u32(data: &[u32], height: u32, width: u32) -> Vec<u8> {
     out.extend(std::iter::repeat_n(b' ', pad));
     out.push(b'\n');
     for v in data {
-        out.extend_from_slice(&v.to_le_bytes());
+        out.extend_from_slice(&v);
     }
     out
 }

@@ -392,6 +392,28 @@ impl Renderer {
         }))
     }
 
+    /// A renderer of the same view with every pixel's point displaced by `(dx, dy)` pixels
+    /// (right, down; each clamped to ½), on this renderer's references and tables: one sample
+    /// of supersampling, at the cost of its pixels only.
+    pub fn displaced(&self, dx: f64, dy: f64) -> Renderer {
+        let (dx, dy) = (dx.clamp(-0.5, 0.5), dy.clamp(-0.5, 0.5));
+        let inner = match &self.inner {
+            Inner::F64(o) => Inner::F64(EngineOptions {
+                subpixel: (dx, dy),
+                ..*o
+            }),
+            Inner::Deep(p) => Inner::Deep(Box::new(p.displaced(dx, dy))),
+        };
+        Renderer {
+            spec: self.spec.clone(),
+            engine: self.engine,
+            inner,
+            prepare_secs: 0.0,
+            iterations: AtomicU64::new(0),
+            de: self.de,
+        }
+    }
+
     /// Whether `other` renders from the same reference orbits as this renderer (one made by
     /// [`Renderer::reuse`] of the other, or both of a third).
     pub fn shares_references(&self, other: &Renderer) -> bool {

@@ -8,7 +8,7 @@ use super::accuracy::{
 use super::cost::{CostRow, NumberType};
 use super::engines::EngineRow;
 use anyhow::{Context, Result};
-use jungck_render::plot::{LinePlot, Series};
+use jungck_plot::{LinePlot, Series, Style};
 use jungck_render::{Engine, RenderSpec, write_bytes_atomic};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -501,6 +501,7 @@ impl Results {
                 points: pts,
                 color: COLOURS[i],
                 label: format!("mpfr {scheme}"),
+                style: Style::Line,
             });
         }
         let (x0, x1) = (lx(24), lx(16384));
@@ -513,6 +514,7 @@ impl Results {
                     points: vec![(x0, ns), (x1, ns)],
                     color: COLOURS[3 + i],
                     label: format!("{} ishikawa", t.name()),
+                    style: Style::Line,
                 });
             }
         }
@@ -542,6 +544,7 @@ impl Results {
                 .collect(),
             color,
             label: e.name().to_string(),
+            style: Style::Line,
         })
         .collect();
         LinePlot {

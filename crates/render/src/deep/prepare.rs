@@ -340,6 +340,49 @@ impl Prepared {
         }))
     }
 
+    /// The same view with every pixel displaced by `(dx, dy)` pixels (right, down; each at
+    /// most ½): one sample of supersampling. Its pixels lie within this view's reach, which
+    /// keeps a pixel to spare ([`crate::View::half_diagonal_pixels`]), so the references,
+    /// tables, tubes and the series start (whose disc is that reach) all hold unchanged; only
+    /// the centre and its offset from the references' origin move.
+    pub(crate) fn displaced(&self, dx: f64, dy: f64) -> Prepared {
+        debug_assert!(dx.abs() <= 0.5 && dy.abs() <= 0.5);
+        let bits = self.bits;
+        let d = |v: f64| {
+            let mut s = self.step;
+            s.mul_assign(&Fx::from(v));
+            s
+        };
+        let (ox, oy) = (d(dx), d(-dy));
+        let mut center = self.center.clone();
+        center.add_assign(&Cx::new(from_fx(ox, bits), from_fx(oy, bits)));
+        let mut shift = self.shift;
+        shift.re.sub_assign(&ox);
+        shift.im.sub_assign(&oy);
+        let c = if self.mandelbrot {
+            center.clone()
+        } else {
+            self.c.clone()
+        };
+        Prepared {
+            spec: self.spec.clone(),
+            engine: self.engine,
+            opts: self.opts,
+            bits,
+            mandelbrot: self.mandelbrot,
+            c_f64: c.to_f64(),
+            c,
+            center,
+            z0: self.z0.clone(),
+            step: self.step,
+            shift,
+            common: self.common.clone(),
+            stats: self.stats.clone(),
+            totals: Totals::default(),
+            shared: self.shared.clone(),
+        }
+    }
+
     /// Where `spec`'s view lies on these references, in `Fx` (so at any depth).
     fn placement(&self, spec: &RenderSpec) -> Placement {
         let bits = self.bits;
