@@ -58,6 +58,19 @@ try {
   const colourAfter = await sample();
   if (colourAfter === colourBefore) fail("the custom gradient did not recolour: " + colourAfter);
   if (await page.evaluate(() => document.body.dataset.seq) !== seqBefore) fail("changing colours re-rendered");
+  // Shading by the streamed distance estimates: the whole canvas changes, still without a request.
+  const canvasBytes = () => page.evaluate(() => {
+    const c = document.getElementById("canvas");
+    const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    let h = 0;
+    for (let i = 0; i < d.length; i += 4) h = (h * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) >>> 0;
+    return h;
+  });
+  const flat = await canvasBytes();
+  await page.selectOption("#colour", "slope");
+  if (await canvasBytes() === flat) fail("slope shading did not change the canvas");
+  if (await page.evaluate(() => document.body.dataset.seq) !== seqBefore) fail("changing the shading re-rendered");
+  if (!(await page.locator("#cli").inputValue()).includes("--colour slope")) fail("the CLI command lacks --colour slope");
   // The Julia preview follows the cursor over the Mandelbrot plane.
   await page.mouse.move(box.x + box.width * 0.4, box.y + box.height * 0.3);
   await page.waitForFunction(() => document.getElementById("jc").textContent.startsWith("c = "), null, { timeout: 30000 });

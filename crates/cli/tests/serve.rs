@@ -470,7 +470,8 @@ fn malformed_bodies_and_frames_never_bring_the_server_down() {
     assert_eq!(server.request("GET", "/api/palettes", &[], b"").status, 200);
 }
 
-/// A pass of the stream: step, cols, rows and the values.
+/// A pass of the stream: step, cols, rows and the values (checked against its distance
+/// estimates, which follow them).
 type Frame = (u32, u32, u32, Vec<f32>);
 type Socket = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>;
 
@@ -482,15 +483,24 @@ fn read_until_done(ws: &mut Socket, seq: u32) -> (serde_json::Value, Vec<Frame>)
         match ws.read().unwrap() {
             tungstenite::Message::Binary(b) => {
                 let u = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap());
-                assert_eq!(&b[..4], b"JGK1");
+                assert_eq!(&b[..4], b"JGK2");
                 if u(4) != seq {
                     continue;
                 }
-                let values = b[20..]
+                let n = (u(12) * u(16)) as usize;
+                assert_eq!(b.len(), 20 + 12 * n, "values and distance estimates");
+                let floats: Vec<f32> = b[20..]
                     .chunks_exact(4)
                     .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
                     .collect();
-                frames.push((u(8), u(12), u(16), values));
+                let (values, de) = floats.split_at(n);
+                for (v, d) in values.iter().zip(de.chunks_exact(2)) {
+                    let len = d[0].hypot(d[1]);
+                    // Zero inside; positive and finite for every escaped pixel.
+                    assert_eq!(v.is_nan(), len == 0.0, "{v} {d:?}");
+                    assert!(len.is_finite());
+                }
+                frames.push((u(8), u(12), u(16), values.to_vec()));
             }
             tungstenite::Message::Text(t) => {
                 let v: serde_json::Value = serde_json::from_str(&t).unwrap();

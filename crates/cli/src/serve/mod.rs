@@ -311,17 +311,21 @@ async fn page() -> Response {
         .into_response()
 }
 
-/// `GET /api/palettes`: every palette's colour stops, so the page colours as the CLI does.
+/// `GET /api/palettes`: every built-in palette as 256 colours evenly spaced over its cycle
+/// (the first repeated at the end), between which the page interpolates, so that it colours
+/// as the CLI does.
 async fn palettes() -> Response {
-    let map: serde_json::Map<String, serde_json::Value> = jungck_render::colour::Palette::ALL
+    use jungck_render::colour::Palette;
+    let map: serde_json::Map<String, serde_json::Value> = Palette::NAMES
         .iter()
-        .map(|p| (p.name().to_string(), serde_json::json!(p.stops())))
+        .filter_map(|n| Palette::built_in(n))
+        .map(|p| (p.name().to_string(), serde_json::json!(p.samples(256))))
         .collect();
     axum::Json(serde_json::Value::Object(map)).into_response()
 }
 
 /// Keys a request may carry, each the CLI option of the same name (`_` for `-`).
-const KEYS: [&str; 21] = [
+const KEYS: [&str; 24] = [
     "plane",
     "scheme",
     "n",
@@ -341,6 +345,9 @@ const KEYS: [&str; 21] = [
     "palette",
     "scale",
     "period",
+    "colour",
+    "light_angle",
+    "light_strength",
     "engine",
     "precision",
 ];
@@ -356,6 +363,17 @@ pub fn parse_request(v: &serde_json::Value, limits: &Limits) -> Result<(Job, Run
             UsageError("the request lacks \"plane\" (\"mandelbrot\" or \"julia\")".into())
         })?;
     let plane = options.remove(at).1;
+    // A palette file would be read from the server's disk: a request names a built-in one.
+    let names = jungck_render::colour::Palette::NAMES;
+    if let Some((_, p)) = options
+        .iter()
+        .find(|(k, v)| k == "palette" && !names.contains(&v.as_str()))
+    {
+        return Err(UsageError(format!(
+            "invalid palette {p:?}: must be one of {} (palette files are the command line's)",
+            names.join(", ")
+        )));
+    }
     // The server's memory limit applies to every render.
     options.push(("max-memory".into(), limits.memory.to_string()));
     let (job, run) = job_from_options(&plane, &options)?;
@@ -467,8 +485,13 @@ fn render_whole(
     progress: &Progress,
 ) -> Result<Counts, Refusal> {
     let usage = |e: jungck_render::RenderError| Refusal::Usage(UsageError(e.to_string()));
-    let renderer = Renderer::new(&job.spec, &run.render_options(), Some(cancel)).map_err(usage)?;
-    let mut partial = Partial::new_unchecked(&job.spec, false);
+    // Distance estimates only where the colouring shades by them.
+    let opts = jungck_render::RenderOptions {
+        de: job.colouring.shading.needs_de(),
+        ..run.render_options()
+    };
+    let renderer = Renderer::new(&job.spec, &opts, Some(cancel)).map_err(usage)?;
+    let mut partial = Partial::new_unchecked(&job.spec, opts.de);
     // (A fresh render's rows to do are all of them.)
     progress
         .total

@@ -1,5 +1,5 @@
 //! The live stream of one tab: a WebSocket on which the page sends views and the server answers
-//! each with coarse-to-fine passes of smooth values. Only the newest view of a connection is
+//! each with coarse-to-fine passes of smooth values and distance estimates. Only the newest view of a connection is
 //! worked on: a new one raises the previous render's cancel flag, which the renderer reads at
 //! every batch of rows. The frame layout is in `docs/serve.md`.
 
@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use tokio::sync::mpsc::UnboundedSender;
 
 /// Magic of a binary frame.
-pub const FRAME_MAGIC: &[u8; 4] = b"JGK1";
+pub const FRAME_MAGIC: &[u8; 4] = b"JGK2";
 /// Bytes before a frame's values.
 pub const FRAME_HEADER: usize = 20;
 /// Subsampling of the passes, coarse to fine. Each pass computes its pixels anew, so the
@@ -131,7 +131,12 @@ fn stream_job(
     let send_error = |e: String| {
         let _ = tx.send(text(json!({"type": "error", "seq": seq, "error": e})));
     };
-    let asked = run.render_options();
+    // Every pass carries distance estimates, so the page switches its shading without a
+    // new render.
+    let asked = jungck_render::RenderOptions {
+        de: true,
+        ..run.render_options()
+    };
     let (renderer, reused) = match state.references.renderer(&job.spec, &asked, Some(cancel)) {
         Ok(p) => (p.renderer, p.reused),
         Err(RenderError::Cancelled) => return,
@@ -163,12 +168,13 @@ fn stream_job(
         }
         let rect = Rect::preview(v, step);
         let (mut counts, mut smooth) = (vec![0u32; rect.len()], vec![0f32; rect.len()]);
+        let mut de = vec![[0f32; 2]; rect.len()];
         match renderer.render_rect(
             &rect,
             Buffers {
                 counts: &mut counts,
                 smooth: &mut smooth,
-                de: &mut [],
+                de: &mut de,
             },
             &ctl,
         ) {
@@ -176,7 +182,7 @@ fn stream_job(
             Ok(Outcome::Cancelled) => return,
             Err(e) => return send_error(e.to_string()),
         }
-        let frame = encode_frame(seq, step, &rect, &counts, &smooth, job.spec.max_iter);
+        let frame = encode_frame(seq, step, &rect, &counts, &smooth, &de, job.spec.max_iter);
         if tx.send(Message::Binary(frame.into())).is_err() {
             return;
         }
@@ -189,19 +195,21 @@ fn stream_job(
     })));
 }
 
-/// One pass: `JGK1`, then little-endian u32 seq (low 32 bits), step, cols, rows, then one f32
+/// One pass: `JGK2`, then little-endian u32 seq (low 32 bits), step, cols, rows, then one f32
 /// per pixel, row-major: the smooth count ν of an escaped pixel (its count where ν is not
 /// finite), NaN for a pixel that did not escape — what the page colours, exactly the values the
-/// CLI's colouring reads.
+/// CLI's colouring reads; then two f32 per pixel, the distance estimate as a vector in pixels
+/// of the full image, x right and y up (0, 0 inside), which its shadings read.
 pub fn encode_frame(
     seq: u64,
     step: u32,
     rect: &Rect,
     counts: &[u32],
     smooth: &[f32],
+    de: &[[f32; 2]],
     max_iter: u32,
 ) -> Vec<u8> {
-    let mut b = Vec::with_capacity(FRAME_HEADER + 4 * counts.len());
+    let mut b = Vec::with_capacity(FRAME_HEADER + 12 * counts.len());
     b.extend_from_slice(FRAME_MAGIC);
     for v in [seq as u32, step, rect.cols, rect.rows] {
         b.extend_from_slice(&v.to_le_bytes());
@@ -214,6 +222,9 @@ pub fn encode_frame(
         } else {
             k as f32
         };
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    for v in de.iter().flatten() {
         b.extend_from_slice(&v.to_le_bytes());
     }
     b
