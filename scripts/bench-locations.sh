@@ -24,17 +24,8 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 n=${CHECK:-100}
 now() { date +%s.%N; }
-# view_args FILE: sets `args` (the view's CLI arguments) and `it` (its max_iter).
-view_args() {
-  local t=$1 re im zoom radius c
-  re=$(grep '^real' "$t" | cut -d'"' -f2)
-  im=$(grep '^imag' "$t" | cut -d'"' -f2)
-  zoom=$(grep '^zoom' "$t" | cut -d'"' -f2)
-  it=$(grep '^iterations' "$t" | tr -dc '0-9')
-  radius=$(python3 -c "from decimal import Decimal as D, getcontext as g; g().prec=60; print(D(2)/D('$zoom'))")
-  case $im in -*) c="$re${im}i" ;; *) c="$re+${im}i" ;; esac
-  args=(mandelbrot --scheme picard "--center=$c" --radius "$radius" --max-iter "$it" -q)
-}
+# shellcheck source=scripts/locations.sh
+. "$(dirname "$0")/locations.sh"
 probe() {
   [ -f "$dir/1e14.toml" ] || return 0
   view_args "$dir/1e14.toml"
