@@ -1,6 +1,7 @@
 //! The `jungck` binary as a user meets it: the interface contracts, the paper's Table 1, and
 //! clear one-line errors for bad input that never touch existing files.
 
+use jungck_render::npy::read_npy_u32;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -522,12 +523,7 @@ fn julia_counts_follow_the_pixel_contract() {
         npy.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let bytes = std::fs::read(&npy).unwrap();
-    let hl = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-    let counts: Vec<u32> = bytes[10 + hl..]
-        .chunks(4)
-        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
+    let (_, _, counts) = read_npy_u32(&std::fs::read(&npy).unwrap()).unwrap();
     // Pixel (0, 0) is −3 + 1i (outside R = 4? |x_0| = 3.16 < 4, escapes soon); pixel (1, 1) is
     // −1 − 1i; the two middle columns straddle 0: −1 ± 1i and 1 ± 1i.
     assert_eq!(counts.len(), 8);
@@ -1109,12 +1105,8 @@ fn distance_estimates_shading_and_samples_are_deterministic_and_follow_the_count
         );
         let (shape, de) = read_npy_f32(&outs[0][1]);
         assert_eq!(shape, vec![32, 48]);
-        let c = &outs[0][2];
-        let start = 10 + u16::from_le_bytes([c[8], c[9]]) as usize;
-        let counts: Vec<u32> = c[start..]
-            .chunks_exact(4)
-            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-            .collect();
+        let (h, w, counts) = read_npy_u32(&outs[0][2]).unwrap();
+        assert_eq!((h, w), (32, 48));
         let top = if name == "deep" { 2000 } else { 300 };
         for (k, e) in counts.iter().zip(&de) {
             assert_eq!(*k == top, *e == 0.0, "{name}: count {k}, estimate {e}");
@@ -1251,12 +1243,8 @@ fn exr_holds_the_raw_channels_of_the_npy_outputs_at_any_thread_count() {
         raw.de.unwrap().into_iter().map(|v| (v[0], v[1])).unzip();
     let (shape, lengths) = read_npy_f32(&std::fs::read(&de).unwrap());
     assert_eq!(shape, [30, 40]);
-    let c = std::fs::read(&counts).unwrap();
-    let start = 10 + u16::from_le_bytes([c[8], c[9]]) as usize;
-    let k: Vec<u32> = c[start..]
-        .chunks_exact(4)
-        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-        .collect();
+    let (h, w, k) = read_npy_u32(&std::fs::read(&counts).unwrap()).unwrap();
+    assert_eq!((h, w), (30, 40));
     let mut escaped = 0;
     for i in 0..k.len() {
         if k[i] == 3000 {
