@@ -42,6 +42,7 @@ fn location(name: &str, w: u32, h: u32) -> RenderSpec {
             radius: d(&radius),
             width: w,
             height: h,
+            map: jungck_render::PixelMap::Grid,
         },
         max_iter: t["iterations"].as_integer().unwrap() as u32,
         bailout: None,

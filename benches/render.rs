@@ -31,6 +31,7 @@ fn spec(n: u32, size: u32, max_iter: u32) -> RenderSpec {
             radius: "0.05".parse().unwrap(),
             width: size,
             height: size,
+            map: jungck_render::PixelMap::Grid,
         },
         max_iter,
         bailout: None,

@@ -25,6 +25,7 @@ pub fn spec(
             radius: radius.parse().unwrap(),
             width: w,
             height: h,
+            map: jungck_render::PixelMap::Grid,
         },
         max_iter,
         bailout: None,

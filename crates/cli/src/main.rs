@@ -10,6 +10,7 @@ mod points_cmd;
 mod render_cmd;
 mod report;
 mod serve;
+mod zoom_cmd;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
@@ -52,6 +53,9 @@ enum Command {
     /// Explore the sets in a browser: a local server with the explorer page and an HTTP API
     /// that renders exactly what the CLI renders.
     Serve(serve::ServeArgs),
+    /// A zoom video into a view: exponential-map strips rendered once on shared references,
+    /// resampled into frames (H.264 through ffmpeg, PNG frames, counts, EXR strips).
+    Zoom(zoom_cmd::ZoomArgs),
 }
 
 fn main() -> ExitCode {
@@ -91,6 +95,7 @@ fn main() -> ExitCode {
         Command::Nucleus(a) => points_cmd::nucleus(a),
         Command::Bench(a) => bench_cmd::run(a),
         Command::Serve(a) => serve::run(a),
+        Command::Zoom(a) => zoom_cmd::run(a, &typed_zoom(&matches)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -105,6 +110,7 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<render_cmd::Interrupted>().is_some()
                 || e.downcast_ref::<render_cmd::CheckInterrupted>().is_some()
+                || e.downcast_ref::<zoom_cmd::Interrupted>().is_some()
             {
                 ExitCode::from(130)
             } else if e.downcast_ref::<render_cmd::CheckFailed>().is_some() {
@@ -120,7 +126,20 @@ fn main() -> ExitCode {
 
 /// The ids of the options of `sub` that were typed on the command line (not defaults).
 fn typed<'a>(matches: &'a clap::ArgMatches, sub: &str) -> Vec<&'a str> {
-    let Some(m) = matches.subcommand_matches(sub) else {
+    typed_in(matches.subcommand_matches(sub))
+}
+
+/// [`typed`] for `jungck zoom <plane>`.
+fn typed_zoom(matches: &clap::ArgMatches) -> Vec<&str> {
+    typed_in(
+        matches
+            .subcommand_matches("zoom")
+            .and_then(|z| z.subcommand().map(|(_, m)| m)),
+    )
+}
+
+fn typed_in(m: Option<&clap::ArgMatches>) -> Vec<&str> {
+    let Some(m) = m else {
         return Vec::new();
     };
     m.ids()

@@ -75,6 +75,7 @@ fn figures(args: &PaperArgs) -> Result<Vec<FigureResult>> {
                 radius: jungck_core::Decimal::one(),
                 width: args.width,
                 height: args.height,
+                map: jungck_render::PixelMap::Grid,
             },
             max_iter: args.max_iter,
             bailout: None,

@@ -357,7 +357,7 @@ pub struct CheckFailed {
 }
 
 /// A progress bar of `total` `unit`s with the elapsed time and an ETA.
-fn progress_bar(total: usize, unit: &str) -> indicatif::ProgressBar {
+pub(crate) fn progress_bar(total: usize, unit: &str) -> indicatif::ProgressBar {
     let b = indicatif::ProgressBar::new(total as u64);
     b.set_style(
         indicatif::ProgressStyle::with_template(&format!(
@@ -369,9 +369,9 @@ fn progress_bar(total: usize, unit: &str) -> indicatif::ProgressBar {
 }
 
 /// Set by the Ctrl-C / SIGTERM handler; renders stop at the next batch of rows.
-static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+pub(crate) static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-fn install_interrupt_handler() {
+pub(crate) fn install_interrupt_handler() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let _ = ctrlc::set_handler(|| {
@@ -538,6 +538,7 @@ impl Job {
             radius: parse_positive(&get("radius")?).map_err(|e| bad("radius", e))?,
             width: side("width")?,
             height: side("height")?,
+            map: jungck_render::PixelMap::Grid,
         };
         let max_iter = parse_max_iter(&get("max_iter")?).map_err(|e| bad("max_iter", e))?;
         let bailout = match map.get("bailout") {
@@ -908,7 +909,7 @@ fn supersample(
 
 /// Says so when references beyond the first `already` reported ran without a BLA table
 /// (it did not fit in the memory limit): the render is right but slower than it could be.
-fn warn_skipped_tables(stats: &RenderStats, already: u32, limit: u64) {
+pub(crate) fn warn_skipped_tables(stats: &RenderStats, already: u32, limit: u64) {
     let Some(st) = &stats.deep else { return };
     if st.tables_skipped > already {
         eprintln!(
@@ -1002,7 +1003,7 @@ fn check_mpfr(
     }
 }
 
-fn save_params(job: &Job, path: Option<&Path>) -> Result<()> {
+pub(crate) fn save_params(job: &Job, path: Option<&Path>) -> Result<()> {
     if let Some(p) = path {
         jungck_render::write_bytes_atomic(p, job.to_text().as_bytes())?;
     }
@@ -1029,6 +1030,7 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
             radius: Decimal::one(),
             width: image.width,
             height: image.height,
+            map: jungck_render::PixelMap::Grid,
         },
         max_iter: image.max_iter,
         bailout: image.bailout.clone(),
@@ -1044,6 +1046,7 @@ fn job_from(image: &ImageArgs, plane: Plane) -> Result<Job> {
             radius: r.clone(),
             width: image.width,
             height: image.height,
+            map: jungck_render::PixelMap::Grid,
         },
         (None, None) => auto_frame(&spec, image.width, image.height, limit)
             .map_err(|e| UsageError(e.to_string()))?,
@@ -1102,7 +1105,7 @@ const FROM_PARAMS: [&str; 22] = [
     "samples",
 ];
 
-fn plane_job(image: &ImageArgs, plane: Plane, given: &[&str]) -> Result<Job> {
+pub(crate) fn plane_job(image: &ImageArgs, plane: Plane, given: &[&str]) -> Result<Job> {
     let Some(path) = &image.params else {
         return job_from(image, plane);
     };
@@ -1259,6 +1262,7 @@ mod fuzz {
                     radius: "0.25".parse().unwrap(),
                     width: 320,
                     height: 200,
+                    map: jungck_render::PixelMap::Grid,
                 },
                 max_iter: 777,
                 bailout: Some("100".parse().unwrap()),

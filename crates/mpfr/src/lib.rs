@@ -7,6 +7,7 @@
 //! already avoids both.
 
 pub mod points;
+pub mod polar;
 pub mod reference;
 pub mod roots;
 

@@ -237,13 +237,13 @@ impl Palette {
 }
 
 /// Linear light to 8-bit sRGB.
-fn encode(c: [f32; 3]) -> [u8; 3] {
+pub fn encode(c: [f32; 3]) -> [u8; 3] {
     let s: Srgb<u8> = LinSrgb::new(c[0], c[1], c[2]).into_encoding();
     [s.red, s.green, s.blue]
 }
 
 /// 8-bit sRGB to linear light.
-fn decode(c: [u8; 3]) -> [f32; 3] {
+pub fn decode(c: [u8; 3]) -> [f32; 3] {
     let l: LinSrgb<f32> = Srgb::new(c[0], c[1], c[2]).into_linear();
     [l.red, l.green, l.blue]
 }

@@ -11,7 +11,9 @@
 //! the lane width, instruction set or thread count, so the counts are identical bytes.
 
 use crate::lanes::{Lanes, Simd};
-use crate::view::{Plane, RenderSpec, Transform, ViewError, pixel_point};
+use crate::view::{
+    PixelMap, Plane, PolarTable, RenderSpec, Transform, ViewError, log_polar_point, pixel_point,
+};
 use jungck_core::complex::Cx;
 use jungck_core::perturb::Deriv;
 use jungck_core::real::Real;
@@ -79,6 +81,9 @@ pub(crate) struct Kernel<'a> {
     center: (f64, f64),
     step: f64,
     transform: Transform,
+    /// A log-polar view's rows and columns, each row's factor times the radius (`None` for a
+    /// grid).
+    polar: Option<PolarTable>,
     bailout: Option<f64>,
     ln_degree: f64,
     detect_cycles: bool,
@@ -91,6 +96,12 @@ impl<'a> Kernel<'a> {
             Plane::Julia { c } => ((f(&c.re), f(&c.im)), (0.0, 0.0), false),
             Plane::Mandelbrot { z0 } => ((0.0, 0.0), (f(&z0.re), f(&z0.im)), true),
         };
+        let polar = (spec.view.map == PixelMap::LogPolar).then(|| {
+            let mut t = PolarTable::new(&spec.view, opts.subpixel);
+            let r = f(&spec.view.radius);
+            t.rho.iter_mut().for_each(|f| *f *= r);
+            t
+        });
         Kernel {
             spec,
             mandelbrot,
@@ -98,14 +109,44 @@ impl<'a> Kernel<'a> {
             z0,
             center: {
                 let (c, s, o) = (spec.view.center_f64(), spec.view.step(), opts.subpixel);
-                (c.0 + o.0 * s, c.1 - o.1 * s)
+                if polar.is_some() {
+                    c
+                } else {
+                    (c.0 + o.0 * s, c.1 - o.1 * s)
+                }
             },
             step: spec.view.step(),
             transform: opts.transform,
+            polar,
             bailout: spec.bailout.as_ref().map(f),
             ln_degree: (step_degree(&spec.params) as f64).ln(),
             detect_cycles: opts.detect_cycles,
         }
+    }
+
+    /// The point of pixel `(row, col)`, the displacement of supersampling included: the
+    /// grid's [`pixel_point`] or the exponential map's [`log_polar_point`], then the transform.
+    #[inline(always)]
+    fn point(&self, row: u32, col: u32) -> (f64, f64) {
+        let p = match &self.polar {
+            None => {
+                let view = &self.spec.view;
+                pixel_point(
+                    self.center.0,
+                    self.center.1,
+                    self.step,
+                    view.width,
+                    view.height,
+                    row,
+                    f64::from(col),
+                )
+            }
+            Some(t) => {
+                let (r, c) = (row as usize, col as usize);
+                log_polar_point(self.center.0, self.center.1, t.rho[r], (t.cos[c], t.sin[c]))
+            }
+        };
+        self.transform.apply(p)
     }
 
     /// Computes `spans` over the cores with the kernel `isa` selects; the scheme steps.
@@ -309,7 +350,6 @@ fn de_span<S: Scheme>(k: &Kernel, sp: &mut Span) -> u64 {
     if sp.de.is_empty() {
         return 0;
     }
-    let view = &k.spec.view;
     let mut m = Machine::<f64>::new(&k.spec.params, &Cx::new(k.c.0, k.c.1), &());
     // ∂c/∂p: one for Mandelbrot images (p = c), zero for Julia images (p = x₀).
     let e = Cx::new(if k.mandelbrot { 1.0 } else { 0.0 }, 0.0);
@@ -321,17 +361,7 @@ fn de_span<S: Scheme>(k: &Kernel, sp: &mut Span) -> u64 {
             *de = [0.0, 0.0];
             continue;
         }
-        let col = f64::from(sp.cols.at(j));
-        let p = pixel_point(
-            k.center.0,
-            k.center.1,
-            k.step,
-            view.width,
-            view.height,
-            sp.row,
-            col,
-        );
-        let p = k.transform.apply(p);
+        let p = k.point(sp.row, sp.cols.at(j));
         if k.mandelbrot {
             m.set_c(&Cx::new(p.0, p.1));
             m.set_x(&Cx::new(k.z0.0, k.z0.1));
@@ -562,7 +592,6 @@ fn row_kernel<S: Scheme, L: Simd, const K: usize>(k: &Kernel, sp: Span) -> u64 {
     } = sp;
     const { assert!(K <= 8, "at most 8 interleaved machines") };
     let n = L::LANES;
-    let view = &k.spec.view;
     let max_iter = k.spec.max_iter;
     let splat = |z: (f64, f64)| Cx::new(L::from_f64(z.0, &()), L::from_f64(z.1, &()));
     let mut template = Machine::<L>::new(&k.spec.params, &splat(k.c), &());
@@ -575,19 +604,7 @@ fn row_kernel<S: Scheme, L: Simd, const K: usize>(k: &Kernel, sp: Span) -> u64 {
     let mut col0 = 0usize;
     while col0 < w {
         // Lanes past the span's end repeat its last pixel; their results are dropped.
-        let point = |g: usize, i: usize| {
-            let col = f64::from(cols.at((col0 + g * n + i).min(w - 1)));
-            let p = pixel_point(
-                k.center.0,
-                k.center.1,
-                k.step,
-                view.width,
-                view.height,
-                row,
-                col,
-            );
-            k.transform.apply(p)
-        };
+        let point = |g: usize, i: usize| k.point(row, cols.at((col0 + g * n + i).min(w - 1)));
         let points: [Cx<L>; K] = std::array::from_fn(|g| {
             Cx::new(L::from_fn(|i| point(g, i).0), L::from_fn(|i| point(g, i).1))
         });

@@ -63,6 +63,7 @@ pub fn auto_frame(
             radius: dec(half)?,
             width: PRE,
             height: PRE,
+            map: crate::view::PixelMap::Grid,
         };
         let counts = render(&pre)?;
         let top = pre.max_iter;
@@ -103,6 +104,7 @@ pub fn auto_frame(
                     radius: dec(half / f64::from(LINE))?,
                     width: LINE,
                     height: 1,
+                    map: crate::view::PixelMap::Grid,
                 },
                 ..pre.clone()
             };
@@ -133,6 +135,7 @@ pub fn auto_frame(
             radius: dec(round(radius).max(q))?,
             width,
             height,
+            map: crate::view::PixelMap::Grid,
         };
         return Ok(view);
     }
@@ -142,5 +145,6 @@ pub fn auto_frame(
         radius: dec(half)?,
         width,
         height,
+        map: crate::view::PixelMap::Grid,
     })
 }

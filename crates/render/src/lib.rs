@@ -29,4 +29,4 @@ pub use output::{
 pub use renderer::{
     Buffers, Outcome, Reach, Rect, RenderError, RenderOptions, RenderStats, Renderer,
 };
-pub use view::{Plane, RenderSpec, Transform, View, ViewError};
+pub use view::{PixelMap, Plane, PolarTable, RenderSpec, Transform, View, ViewError};

@@ -7,6 +7,7 @@
 //! | `N` | u32 | `⌊ν⌋` of the continuous escape time `ν`; `0xFFFFFFFF` for pixels that did not escape |
 //! | `NF` | f32 | `ν − N`, in `[0, 1)` (0 inside) |
 //! | `DEX`, `DEY` | f32 | the distance estimate as a vector in pixels, x right and y down (0 inside) |
+//! | `K` | u32 | (zoom strips only) the escape count, as `--counts` holds it |
 //!
 //! So `N + NF` is the smooth count the PNG was coloured from. `N` is at least 1 (0 means "no
 //! data" to those tools): a pixel that starts beyond the smoothing bailout, whose `ν` is below
@@ -41,6 +42,21 @@ pub fn pixel(counts: &Counts, i: usize) -> (u32, f32, f32, f32) {
 /// The bytes of an EXR file holding `counts`' raw channels (with `DEX`/`DEY` only when the
 /// render carried distance estimates), with `params` (a parameter file's text) in the header.
 pub fn encode(counts: &Counts, params: &str) -> std::result::Result<Vec<u8>, String> {
+    encode_channels(counts, params, false)
+}
+
+/// [`encode`] with the escape counts themselves as a channel `K` beside `N` and `NF`, so that
+/// the file holds everything a [`Counts`] does ([`Raw::to_counts`]): the zoom's strips,
+/// which the assembler reads back.
+pub fn encode_with_counts(counts: &Counts, params: &str) -> std::result::Result<Vec<u8>, String> {
+    encode_channels(counts, params, true)
+}
+
+fn encode_channels(
+    counts: &Counts,
+    params: &str,
+    with_k: bool,
+) -> std::result::Result<Vec<u8>, String> {
     let len = counts.counts.len();
     let (mut n, mut nf) = (Vec::with_capacity(len), Vec::with_capacity(len));
     let (mut dex, mut dey) = (Vec::new(), Vec::new());
@@ -57,6 +73,12 @@ pub fn encode(counts: &Counts, params: &str) -> std::result::Result<Vec<u8>, Str
     let mut channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
     channels.push(AnyChannel::new("N", FlatSamples::U32(n)));
     channels.push(AnyChannel::new("NF", FlatSamples::F32(nf)));
+    if with_k {
+        channels.push(AnyChannel::new(
+            "K",
+            FlatSamples::U32(counts.counts.clone()),
+        ));
+    }
     if with_de {
         channels.push(AnyChannel::new("DEX", FlatSamples::F32(dex)));
         channels.push(AnyChannel::new("DEY", FlatSamples::F32(dey)));
@@ -110,6 +132,8 @@ pub struct Raw {
     pub nf: Vec<f32>,
     /// `(DEX, DEY)`, when the file has them.
     pub de: Option<Vec<[f32; 2]>>,
+    /// `K`, when the file has it.
+    pub k: Option<Vec<u32>>,
     /// The header's `Iterations`.
     pub iterations: Option<u32>,
     /// The header's `jungck` parameter text.
@@ -148,6 +172,11 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<Raw, String> {
         None => return Err("no channel N".into()),
     };
     let nf = floats("NF")?.ok_or("no channel NF")?;
+    let k = match channel("K") {
+        Some(FlatSamples::U32(v)) => Some(v.clone()),
+        Some(_) => return Err("channel K is not u32".into()),
+        None => None,
+    };
     let de = match (floats("DEX")?, floats("DEY")?) {
         (Some(x), Some(y)) => Some(x.into_iter().zip(y).map(|(x, y)| [x, y]).collect()),
         _ => None,
@@ -177,9 +206,45 @@ pub fn decode(bytes: &[u8]) -> std::result::Result<Raw, String> {
         n,
         nf,
         de,
+        k,
         iterations,
         params,
     })
+}
+
+impl Raw {
+    /// The render the file was written from, where it holds the counts (`K`) and the
+    /// iteration limit: smooth values `N + NF` (`NaN` inside), estimates back in the
+    /// plane's orientation. `None` for files without them.
+    pub fn to_counts(&self) -> Option<Counts> {
+        let k = self.k.clone()?;
+        let max_iter = self.iterations?;
+        let smooth = self
+            .n
+            .iter()
+            .zip(&self.nf)
+            .map(|(&n, &f)| {
+                if n == INTERIOR {
+                    f32::NAN
+                } else {
+                    (f64::from(n) + f64::from(f)) as f32
+                }
+            })
+            .collect();
+        let de = self
+            .de
+            .as_ref()
+            .map_or(Vec::new(), |d| d.iter().map(|v| [v[0], -v[1]]).collect());
+        Some(Counts {
+            width: self.width,
+            height: self.height,
+            counts: k,
+            smooth,
+            de,
+            iterations: 0,
+            max_iter,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -226,16 +291,28 @@ mod tests {
         assert_eq!((raw.width, raw.height), (3, 2));
         assert_eq!(raw.n, [5, INTERIOR, 8, 1, INTERIOR, 2]);
         assert_eq!(raw.nf, [0.25, 0.0, 0.5, -0.75, 0.0, 0.0]);
-        let de = raw.de.unwrap();
+        let de = raw.de.clone().unwrap();
         assert_eq!((de[0], de[2]), ([0.5, -0.25], [2.0, 1.0]));
         assert_eq!(raw.iterations, Some(100));
         assert_eq!(raw.params.as_deref(), Some("version = \"1\"\n"));
         // Without estimates: counts only.
         let plain = Counts {
             de: Vec::new(),
-            ..c
+            ..c.clone()
         };
         assert_eq!(decode(&encode(&plain, "").unwrap()).unwrap().de, None);
+        assert_eq!(raw.to_counts(), None, "no K");
+        // With the counts, the file is the render again (smooth values of escaped pixels
+        // below N = 1 aside, which N clamps).
+        let full = decode(&encode_with_counts(&c, "").unwrap()).unwrap();
+        let back = full.to_counts().unwrap();
+        assert_eq!((back.counts, back.de), (c.counts.clone(), c.de.clone()));
+        for (i, (a, b)) in back.smooth.iter().zip(&c.smooth).enumerate() {
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{i}"
+            );
+        }
         assert!(
             decode(b"not an exr")
                 .unwrap_err()

@@ -29,6 +29,52 @@ pub struct View {
     pub radius: Decimal,
     pub width: u32,
     pub height: u32,
+    /// Where the pixels lie: a grid (every still), or rings of the exponential map (the
+    /// strips of a zoom video).
+    pub map: PixelMap,
+}
+
+/// How a view's pixels are laid out in the plane.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PixelMap {
+    /// The square grid of [`View::point`]: `radius` is half the image's height.
+    #[default]
+    Grid,
+    /// The exponential map: columns are angles, rows are logarithms of the distance from the
+    /// centre, both in steps of `2π/W`, so pixels are square on the plane at every radius.
+    /// Pixel `(row, col)` lies at `centre + radius·e^(−2π(row+½)/W)·e^(2πi(col+½)/W)`: row 0
+    /// is the outermost ring (just inside `radius`), column 0 starts at the positive real
+    /// axis and the angle grows counter-clockwise. A strip of `H` rows spans the factor
+    /// `e^(2πH/W)` of radius (an octave for `H ≈ 0.110·W`).
+    LogPolar,
+}
+
+/// Largest span of one log-polar view, `2πH/W`, in natural-log units: 64 octaves (its finest
+/// pixel is then still a normal `f64` multiple of its radius).
+pub const MAX_LOG_POLAR_SPAN: f64 = 64.0 * std::f64::consts::LN_2;
+
+/// The radius factor and direction of every row and column of a log-polar view, computed once
+/// per view (correctly rounded by MPFR, so the same on every CPU): row `i`'s factor
+/// `e^(−2π(i+½+dy)/W)` and column `j`'s `(cos, sin)` of `2π(j+½+dx)/W`, for a displacement
+/// `(dx, dy)` of every pixel (supersampling).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolarTable {
+    pub rho: Vec<f64>,
+    pub cos: Vec<f64>,
+    pub sin: Vec<f64>,
+}
+
+impl PolarTable {
+    pub fn new(view: &View, (dx, dy): (f64, f64)) -> PolarTable {
+        let w = f64::from(view.width);
+        let rho = (0..view.height)
+            .map(|i| jungck_mpfr::polar::exp_turns(-(f64::from(i) + 0.5 + dy) / w))
+            .collect();
+        let (cos, sin) = (0..view.width)
+            .map(|j| jungck_mpfr::polar::cos_sin_turns((f64::from(j) + 0.5 + dx) / w))
+            .unzip();
+        PolarTable { rho, cos, sin }
+    }
 }
 
 /// Smallest radius, relative to the coordinates' scale, at which `--engine auto` renders in
@@ -92,6 +138,17 @@ impl View {
         if self.radius <= Decimal::zero() {
             return Err(invalid("radius", &self.radius, "must be positive"));
         }
+        if self.map == PixelMap::LogPolar && self.log_span() > MAX_LOG_POLAR_SPAN {
+            return Err(invalid(
+                "height",
+                self.height,
+                &format!(
+                    "a log-polar view spans at most 64 octaves: height <= {} for width {}",
+                    (MAX_LOG_POLAR_SPAN * f64::from(self.width) / std::f64::consts::TAU) as u64,
+                    self.width
+                ),
+            ));
+        }
         let need = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
         if need > limit {
             return Err(ViewError::TooLarge {
@@ -119,7 +176,7 @@ impl View {
         if !self.f64_resolves() {
             return false;
         }
-        let r = f64::from_decimal(&self.radius, &());
+        let r = f64::from_decimal(&self.radius, &()) * self.inner_factor();
         let (cr, ci) = self.center_f64();
         r >= cr.abs().max(ci.abs()).max(1.0) * F64_MIN_DEPTH
     }
@@ -147,8 +204,9 @@ impl View {
         // (16 ulps), or neighbouring pixels would start from the same or barely different points.
         let scale = cr.abs().max(ci.abs()).max(r);
         let min_step = scale * 2f64.powi(-48);
-        if self.step() < min_step {
-            let min_radius = min_step * f64::from(self.height) / 2.0;
+        if self.finest_step() < min_step {
+            let min_radius =
+                min_step * self.step() / self.finest_step() * f64::from(self.height) / 2.0;
             return Err(invalid(
                 "radius",
                 &self.radius,
@@ -156,18 +214,64 @@ impl View {
                     "is too small for f64 at this centre: pixels {:.2e} apart are below f64's resolution \
                      there; use a radius of at least {min_radius:.1e} or a deep engine \
                      (--engine auto, perturbation, bla or mpfr)",
-                    self.step()
+                    self.finest_step()
                 ),
             ));
         }
         Ok(())
     }
 
-    /// Half the image's diagonal plus a pixel, in pixels: the largest distance of a pixel's
-    /// point from the centre, in units of the pixel spacing.
+    /// The largest distance of a pixel's point from the centre plus a pixel, in units of
+    /// [`View::step`]: half the image's diagonal plus one for a grid, the radius (`H/2` steps)
+    /// plus one for the exponential map.
     pub fn half_diagonal_pixels(&self) -> f64 {
         let (w, h) = (f64::from(self.width), f64::from(self.height));
-        0.5 * (w * w + h * h).sqrt() + 1.0
+        match self.map {
+            PixelMap::Grid => 0.5 * (w * w + h * h).sqrt() + 1.0,
+            PixelMap::LogPolar => 0.5 * h + 1.0,
+        }
+    }
+
+    /// `2πH/W`: the natural logarithm of the radius factor a log-polar view spans (0 for a
+    /// grid).
+    pub fn log_span(&self) -> f64 {
+        match self.map {
+            PixelMap::Grid => 0.0,
+            PixelMap::LogPolar => {
+                std::f64::consts::TAU * f64::from(self.height) / f64::from(self.width)
+            }
+        }
+    }
+
+    /// The innermost pixels' distance from the centre relative to the radius (1 for a grid,
+    /// whose pixels are all `step()` apart).
+    fn inner_factor(&self) -> f64 {
+        jungck_mpfr::polar::exp(-self.log_span())
+    }
+
+    /// The smallest distance between neighbouring pixels: [`View::step`] for a grid, the
+    /// innermost ring's `2π·ρ/W` for the exponential map. What the precision and the choice of
+    /// `f64` depend on.
+    pub fn finest_step(&self) -> f64 {
+        match self.map {
+            PixelMap::Grid => self.step(),
+            PixelMap::LogPolar => {
+                f64::from_decimal(&self.radius, &()) * self.inner_factor() * std::f64::consts::TAU
+                    / f64::from(self.width)
+            }
+        }
+    }
+
+    /// The height a grid view of this radius would have with this view's finest spacing: the
+    /// `height` the precision rule ([`jungck_mpfr::reference::view_bits`]) takes.
+    pub fn resolution_height(&self) -> u32 {
+        match self.map {
+            PixelMap::Grid => self.height,
+            PixelMap::LogPolar => {
+                let h = 2.0 / (self.inner_factor() * std::f64::consts::TAU / f64::from(self.width));
+                h.ceil().min(f64::from(u32::MAX)) as u32
+            }
+        }
     }
 
     /// `center … radius …` as a person writes them, for captions and messages: the centre to
@@ -191,7 +295,7 @@ impl View {
         )
     }
 
-    /// The pixel spacing `2r/H`.
+    /// The pixel spacing `2r/H` (of a grid; the unit of the distance estimates of either map).
     pub fn step(&self) -> f64 {
         2.0 * f64::from_decimal(&self.radius, &()) / f64::from(self.height)
     }
@@ -199,10 +303,22 @@ impl View {
     /// The point of pixel `(row, col)`: `re = Re(center) + (col + 0.5 − W/2)·2r/H`,
     /// `im = Im(center) − (row + 0.5 − H/2)·2r/H`, in exactly the `f64` operations the engine
     /// uses, so other paths (MPFR per pixel) can start from the identical point.
+    /// For the exponential map, [`log_polar_point`] with this row's and column's factors.
     pub fn point(&self, row: u32, col: u32) -> (f64, f64) {
         let (cr, ci) = self.center_f64();
-        let s = self.step();
-        pixel_point(cr, ci, s, self.width, self.height, row, f64::from(col))
+        match self.map {
+            PixelMap::Grid => {
+                let s = self.step();
+                pixel_point(cr, ci, s, self.width, self.height, row, f64::from(col))
+            }
+            PixelMap::LogPolar => {
+                let w = f64::from(self.width);
+                let rho = jungck_mpfr::polar::exp_turns(-(f64::from(row) + 0.5) / w);
+                let cs = jungck_mpfr::polar::cos_sin_turns((f64::from(col) + 0.5) / w);
+                let r = f64::from_decimal(&self.radius, &());
+                log_polar_point(cr, ci, r * rho, cs)
+            }
+        }
     }
 }
 
@@ -212,6 +328,13 @@ pub fn pixel_point(cr: f64, ci: f64, s: f64, w: u32, h: u32, row: u32, col: f64)
     let re = cr + ((col + 0.5) - 0.5 * f64::from(w)) * s;
     let im = ci - ((f64::from(row) + 0.5) - 0.5 * f64::from(h)) * s;
     (re, im)
+}
+
+/// The point of a log-polar pixel: `centre + ρ·(cos, sin)`, where `ρ` is the radius times the
+/// row's factor and `(cos, sin)` the column's ([`PolarTable`]).
+#[inline(always)]
+pub fn log_polar_point(cr: f64, ci: f64, rho: f64, (cos, sin): (f64, f64)) -> (f64, f64) {
+    (cr + rho * cos, ci + rho * sin)
 }
 
 /// A map applied to every pixel's point before iterating: `p ↦ rot · (conj ? p̄ : p)`. The
@@ -396,6 +519,7 @@ pub(crate) fn test_spec(
             radius: d(radius),
             width,
             height,
+            map: PixelMap::Grid,
         },
         max_iter,
         bailout: None,
@@ -412,6 +536,7 @@ mod tests {
             radius: radius.parse().unwrap(),
             width: side,
             height: side,
+            map: PixelMap::Grid,
         }
     }
 

@@ -29,6 +29,7 @@ impl StudyView {
                 radius: radius.clone(),
                 width,
                 height,
+                map: jungck_render::PixelMap::Grid,
             },
             max_iter: self.max_iter,
             bailout: None,

@@ -158,6 +158,7 @@ mod tests {
                 radius: d(radius),
                 width: 32,
                 height: 18,
+                map: jungck_render::PixelMap::Grid,
             },
             max_iter: 3000,
             bailout: None,

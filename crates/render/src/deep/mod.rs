@@ -40,7 +40,7 @@ use scalar::*;
 use crate::engine::{Partial, RenderControl, Span, de_vector, run_batches, run_rect, smooth_value};
 use crate::lanes::Simd;
 use crate::start::{Coef, CommonStart, StartBounds, common_start};
-use crate::view::{Plane, RenderSpec, ViewError};
+use crate::view::{PixelMap, Plane, PolarTable, RenderSpec, ViewError};
 use jungck_core::complex::Cx;
 use jungck_core::decimal::ComplexDecimal;
 use jungck_core::dual::{self, Dual};

@@ -25,6 +25,9 @@ pub(crate) struct Prepared {
     pub(super) z0: Cx<Mpfr>,
     /// Pixel spacing `2r/H`.
     pub(super) step: Fx,
+    /// A log-polar view's radius and its rows' and columns' factors ([`PixelMap::LogPolar`];
+    /// `None` for a grid).
+    pub(super) polar: Option<(Fx, Arc<PolarTable>)>,
     /// The references' origin minus the view's centre: for Mandelbrot views their `c` (non-zero
     /// when a nucleus is the reference), for Julia views the main reference's start (non-zero
     /// in a derived view). A pixel's offset from the origin is its offset from the centre minus
@@ -101,6 +104,7 @@ impl Prepared {
         let mp = |z: &ComplexDecimal| Cx::<Mpfr>::from_decimal(z, &bits);
         let (c, center, z0) = (mp(&c_dec), mp(&spec.view.center), mp(&z0_dec));
         let radius = Mpfr::from_decimal(&spec.view.radius, &bits);
+        let polar = polar_of(spec, &radius, (0.0, 0.0));
         let mut step = radius.0.clone() * 2u32;
         step /= spec.view.height;
         let step = to_fx(&Mpfr(step));
@@ -255,6 +259,7 @@ impl Prepared {
             center,
             z0,
             step,
+            polar,
             shift,
             common: common.as_ref().map(|c| c.0.clone()),
             stats,
@@ -309,8 +314,10 @@ impl Prepared {
             center,
             step,
             shift,
+            radius,
             ..
         } = at;
+        let polar = polar_of(spec, &radius, (0.0, 0.0));
         let c = match &spec.plane {
             Plane::Julia { .. } => self.c.clone(),
             Plane::Mandelbrot { .. } => center.clone(),
@@ -332,6 +339,7 @@ impl Prepared {
             center,
             z0: self.z0.clone(),
             step,
+            polar,
             shift,
             common,
             stats,
@@ -345,6 +353,8 @@ impl Prepared {
     /// keeps a pixel to spare ([`crate::View::half_diagonal_pixels`]), so the references,
     /// tables, tubes and the series start (whose disc is that reach) all hold unchanged; only
     /// the centre and its offset from the references' origin move.
+    /// A log-polar view keeps its centre and moves its rows and columns instead (by
+    /// `(dx, dy)` of their own pixels).
     pub(crate) fn displaced(&self, dx: f64, dy: f64) -> Prepared {
         debug_assert!(dx.abs() <= 0.5 && dy.abs() <= 0.5);
         let bits = self.bits;
@@ -352,6 +362,13 @@ impl Prepared {
             let mut s = self.step;
             s.mul_assign(&Fx::from(v));
             s
+        };
+        let (polar, (dx, dy)) = match &self.polar {
+            Some((r, _)) => (
+                Some((*r, Arc::new(PolarTable::new(&self.spec.view, (dx, dy))))),
+                (0.0, 0.0),
+            ),
+            None => (None, (dx, dy)),
         };
         let (ox, oy) = (d(dx), d(-dy));
         let mut center = self.center.clone();
@@ -375,6 +392,7 @@ impl Prepared {
             center,
             z0: self.z0.clone(),
             step: self.step,
+            polar,
             shift,
             common: self.common.clone(),
             stats: self.stats.clone(),
@@ -388,7 +406,7 @@ impl Prepared {
         let bits = self.bits;
         let center = Cx::<Mpfr>::from_decimal(&spec.view.center, &bits);
         let radius = Mpfr::from_decimal(&spec.view.radius, &bits);
-        let mut step = radius.0 * 2u32;
+        let mut step = radius.0.clone() * 2u32;
         step /= spec.view.height;
         let step = to_fx(&Mpfr(step));
         let mut d = self.shared.origin.clone();
@@ -404,6 +422,7 @@ impl Prepared {
             step,
             shift,
             reach,
+            radius,
         }
     }
 
@@ -462,7 +481,18 @@ impl Prepared {
 
     /// The offset of pixel `(row, col)` from the centre, `((col + ½ − W/2)·s, −(row + ½ − H/2)·s)`
     /// with `s = 2r/H`: the pixel mapping of the `f64` engine, with one rounding in `Fx`.
+    /// A log-polar pixel's is `ρ·(cos, sin)` of its row's radius and its column's angle.
     pub fn offset(&self, row: u32, col: u32) -> Cx<Fx> {
+        if let Some((r, t)) = &self.polar {
+            let c = col as usize;
+            let mut rho = *r;
+            rho.mul_assign(&Fx::from(t.rho[row as usize]));
+            let mut re = rho;
+            re.mul_assign(&Fx::from(t.cos[c]));
+            let mut im = rho;
+            im.mul_assign(&Fx::from(t.sin[c]));
+            return Cx::new(re, im);
+        }
         let v = &self.spec.view;
         let u = f64::from(col) + 0.5 - 0.5 * f64::from(v.width);
         let w = -(f64::from(row) + 0.5 - 0.5 * f64::from(v.height));
@@ -565,10 +595,12 @@ impl Prepared {
 /// digits to the pixel size.
 pub fn bits_needed(spec: &RenderSpec) -> u64 {
     let v = &spec.view;
-    let mut need = view_bits(&v.center, &v.radius, v.height);
+    // (A log-polar view's finest pixels are its innermost ring's.)
+    let h = v.resolution_height();
+    let mut need = view_bits(&v.center, &v.radius, h);
     if let Plane::Julia { c } = &spec.plane {
         // Julia images also need the fixed c to the pixels' accuracy.
-        need = need.max(view_bits(c, &v.radius, v.height));
+        need = need.max(view_bits(c, &v.radius, h));
     }
     need
 }
@@ -659,6 +691,15 @@ struct Placement {
     shift: Cx<Fx>,
     /// The largest offset of a pixel from the origin: |shift| + half the diagonal + a pixel.
     reach: Fx,
+    /// The view's radius, at the references' precision.
+    radius: Mpfr,
+}
+
+/// A log-polar view's radius in `Fx` and its rows' and columns' factors, displaced by
+/// `sub` pixels; `None` for a grid.
+fn polar_of(spec: &RenderSpec, radius: &Mpfr, sub: (f64, f64)) -> Option<(Fx, Arc<PolarTable>)> {
+    (spec.view.map == PixelMap::LogPolar)
+        .then(|| (to_fx(radius), Arc::new(PolarTable::new(&spec.view, sub))))
 }
 
 impl Placement {
