@@ -3,7 +3,7 @@
 # and 14.3 octaves in, in two rows. Needs ffmpeg (for the contact sheet).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=target/release/jungck
+bin=${JUNGCK:-target/release/jungck}
 [ -x "$bin" ] || cargo build --release -q -p jungck-cli
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

@@ -145,7 +145,7 @@ pub struct Interrupted {
     dir: String,
 }
 
-/// `ffmpeg` is not on PATH.
+/// Why `--out` cannot be written: `ffmpeg` is not on PATH.
 const NO_FFMPEG: &str = "--out needs ffmpeg, which is not on PATH: install it (Debian/Ubuntu: \
                          apt-get install ffmpeg), or write --frames DIR and encode them yourself";
 
@@ -426,42 +426,72 @@ impl Plan {
         let frames_left = done.iter().filter(|d| !**d).count();
         let bar = (!run.quiet).then(|| progress_bar(frames_left, "frames"));
         let mut loaded: BTreeMap<u32, Source> = BTreeMap::new();
-        let mut written = n_frames - frames_left;
-        for k in 0..n_frames {
-            if done[k] {
-                continue;
-            }
-            let (range_k, _) = needs[k];
-            if let Some((a, b)) = range_k {
-                loaded.retain(|&j, _| j >= a);
-                for j in a..=b {
-                    if !loaded.contains_key(&j) {
-                        let counts = self.strip(&mut strips, j, run)?;
-                        loaded.insert(j, asm.source(j, counts));
+        // Frames are encoded and written on a thread of their own while the next is
+        // assembled (the PNG encoder is serial); a few wait in between.
+        let finished = std::thread::scope(|sc| -> Result<bool> {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, jungck_zoom::Frame)>(2);
+            let writer = sc.spawn(move || -> Result<()> {
+                for (k, f) in rx {
+                    self.write_frame(k, &f, video)?;
+                }
+                Ok(())
+            });
+            let fed = (|| -> Result<bool> {
+                for k in 0..n_frames {
+                    if done[k] {
+                        continue;
+                    }
+                    let (range_k, _) = needs[k];
+                    if let Some((a, b)) = range_k {
+                        loaded.retain(|&j, _| j >= a);
+                        for j in a..=b {
+                            if let std::collections::btree_map::Entry::Vacant(e) = loaded.entry(j) {
+                                let counts = match self.strip(&mut strips, j, run) {
+                                    Ok(c) => c,
+                                    Err(_) if CANCEL.load(Ordering::Relaxed) => return Ok(false),
+                                    Err(e) => return Err(e),
+                                };
+                                e.insert(asm.source(j, counts));
+                            }
+                        }
+                    }
+                    if CANCEL.load(Ordering::Relaxed) {
+                        return Ok(false);
+                    }
+                    let (first, list): (u32, Vec<&Source>) = match range_k {
+                        Some((a, b)) => (a, (a..=b).map(|j| &loaded[&j]).collect()),
+                        None => (0, Vec::new()),
+                    };
+                    let frame = asm.frame(self.timeline.x[k], first, &list, Some(&flat));
+                    if tx.send((k, frame)).is_err() {
+                        // The writer stopped on an error, which it returns.
+                        return Ok(true);
+                    }
+                    if let Some(b) = &bar {
+                        b.inc(1);
+                    }
+                    // Strips no later frame needs: gone from the disk unless kept on request.
+                    if video.exr_strips.is_none() {
+                        for (j, l) in last_use.iter().enumerate() {
+                            if *l == Some(k) {
+                                let _ = std::fs::remove_file(self.strip_path(j as u32));
+                            }
+                        }
                     }
                 }
-            }
-            if CANCEL.load(Ordering::Relaxed) {
-                return Err(self.interrupted(written, n_frames));
-            }
-            let (first, list): (u32, Vec<&Source>) = match range_k {
-                Some((a, b)) => (a, (a..=b).map(|j| &loaded[&j]).collect()),
-                None => (0, Vec::new()),
-            };
-            let frame = asm.frame(self.timeline.x[k], first, &list, Some(&flat));
-            self.write_frame(k, &frame, video)?;
-            written += 1;
+                Ok(true)
+            })();
+            drop(tx);
+            let wrote = writer.join().expect("the frame writer does not panic");
+            let finished = fed?;
+            wrote?;
+            Ok(finished)
+        })?;
+        if !finished {
             if let Some(b) = &bar {
-                b.inc(1);
+                b.abandon();
             }
-            // Strips no later frame needs: gone from the disk unless kept on request.
-            if video.exr_strips.is_none() {
-                for (j, l) in last_use.iter().enumerate() {
-                    if *l == Some(k) {
-                        let _ = std::fs::remove_file(self.strip_path(j as u32));
-                    }
-                }
-            }
+            return Err(self.interrupted_count());
         }
         if let Some(b) = &bar {
             b.finish_and_clear();
@@ -495,8 +525,8 @@ impl Plan {
         Ok(())
     }
 
-    /// `--estimate N`: the strips' cost, from `n` of them spread over the depth (each group's
-    /// preparation counted once per group, as the video pays it).
+    /// `--estimate N`: the strips' cost, from `n` of them spread over the depth (each with
+    /// the preparation the video pays for it), and the frames' from the first one's.
     fn estimate(&self, n: u32, job: &Job, run: &crate::render_cmd::RunArgs) -> Result<()> {
         install_interrupt_handler();
         let g = &self.geometry;
@@ -520,11 +550,16 @@ impl Plan {
             g.frame.0,
             g.frame.1
         );
+        let mut flat = None;
         for &j in picks.iter().chain(std::iter::once(&g.strips)) {
             let (p0, n0) = (strips.prepare_secs, strips.preparations);
             let t = std::time::Instant::now();
             match strips.render(j, Some(&CANCEL)) {
-                Ok(Some(_)) => {}
+                Ok(Some(c)) => {
+                    if j == g.strips {
+                        flat = Some(c);
+                    }
+                }
                 Ok(None) | Err(RenderError::Cancelled) => {
                     return Err(self.interrupted(0, self.timeline.frames()));
                 }
@@ -552,20 +587,63 @@ impl Plan {
             }
         }
         let sampled = picks.len() as f64;
-        let groups = g.strips.div_ceil(jungck_zoom::strips::GROUP) as f64;
-        let per_prep = if preps > 0 {
-            prep_secs / f64::from(preps)
-        } else {
-            0.0
+        let strips_total = (render_secs + prep_secs) / sampled * f64::from(g.strips);
+        // A frame's cost is the same at every depth (its samples and colours): the first
+        // frame's, from its (shallow, quick) strips, assembled and encoded three times.
+        let flat = flat.expect("rendered above");
+        let colouring = jungck_zoom::video_colouring(&job.colouring, &flat);
+        let colourer = Colourer::new(&flat, &colouring);
+        let offsets: Vec<(f64, f64)> = (0..job.samples).map(sample_offset).collect();
+        let t = std::time::Instant::now();
+        let table = FrameTable::new(g.frame.0, g.frame.1, &offsets);
+        let table_secs = t.elapsed().as_secs_f64();
+        let asm = Assembler {
+            geometry: g,
+            table: &table,
+            colourer: &colourer,
+            per_frame: colouring.shading.needs_de(),
         };
-        let total = render_secs / sampled * f64::from(g.strips) + per_prep * groups;
+        let x0 = self.timeline.x[0];
+        let (range, _) = g.needs(x0, table.ln_range());
+        let (a, b) = range.expect("the first frame lies on the strips");
+        let mut sources = Vec::new();
+        for j in a..=b {
+            match strips.render(j, Some(&CANCEL)) {
+                Ok(Some(c)) => sources.push(asm.source(j, c)),
+                Ok(None) | Err(RenderError::Cancelled) => {
+                    return Err(self.interrupted(0, self.timeline.frames()));
+                }
+                Err(e) => return Err(UsageError(e.to_string()).into()),
+            }
+        }
+        let list: Vec<&Source> = sources.iter().collect();
+        let flat_source = asm.source(g.strips, flat);
+        let (w, h) = g.frame;
+        let t = std::time::Instant::now();
+        for _ in 0..3 {
+            let f = asm.frame(x0, a, &list, Some(&flat_source));
+            let img = image::RgbImage::from_raw(w, h, f.rgb).expect("w·h·3 bytes");
+            encode_png_with_text(&img, &[(ZOOM_KEY, &self.text)])
+                .map_err(|e| anyhow::anyhow!("PNG encoding failed: {e}"))?;
+        }
+        let per_frame = t.elapsed().as_secs_f64() / 3.0;
+        let frames_total = per_frame * self.timeline.frames() as f64 + table_secs;
         outln!(
-            "estimate: {:.0} s for the {} strips ({:.2} s per strip, {:.2} s per reference              preparation, {} groups), frames not included",
-            total,
+            "estimate: {:.0} s: {:.0} s for the {} strips ({:.2} s per strip, of which {:.2} s \
+             preparing {} references for {} sampled strips) and {:.0} s for the {} frames \
+             ({:.3} s per frame assembled and PNG-encoded, {:.2} s for the sample table); the \
+             H.264 encoding not included",
+            strips_total + frames_total,
+            strips_total,
             g.strips,
-            render_secs / sampled,
-            per_prep,
-            groups
+            (render_secs + prep_secs) / sampled,
+            prep_secs / sampled,
+            preps,
+            picks.len(),
+            frames_total,
+            self.timeline.frames(),
+            per_frame,
+            table_secs
         )?;
         Ok(())
     }

@@ -241,7 +241,7 @@ fn impossible_zooms_are_refused_before_any_work() {
         jungck(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>())
     };
     let refused = |o: &Output, words: &str| {
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
         assert!(stderr(o).contains(words), "{words}: {}", stderr(o));
         assert_eq!(stderr(o).lines().count(), 1, "{}", stderr(o));
     };

@@ -68,7 +68,9 @@ impl Timeline {
             return Err(bad("keyframes", "the first keyframe must be at time 0"));
         }
         for w in keys.windows(2) {
-            if !(w[1].time > w[0].time) || !w[1].time.is_finite() {
+            if w[1].time.partial_cmp(&w[0].time) != Some(std::cmp::Ordering::Greater)
+                || !w[1].time.is_finite()
+            {
                 return Err(bad(
                     "keyframes",
                     format!("times must increase: {} follows {}", w[1].time, w[0].time),

@@ -1,24 +1,23 @@
-//! Rendering the strips and the flat image on shared references.
+//! Rendering the strips and the flat image.
 //!
-//! Strips are taken in fixed groups of [`GROUP`] from the outermost in. A group is prepared
-//! once, at its deepest strip (the precision that strip needs, the nucleus near the centre
-//! it finds) with its Mandelbrot disc widened to the group's outermost strip, and every strip
-//! of the group is rendered from those references ([`Renderer::reuse`]): no reference orbit
-//! or table is computed per strip. Julia views need no disc: their first group's references
-//! serve every strip. The groups are fixed by the strip indices alone, so a resumed video
-//! renders every strip from the same references as an uninterrupted one, and gives the same
-//! bytes.
+//! **Julia views** share one preparation: the flat image's (the deepest view, so the
+//! precision every strip needs), whose reference orbits and BLA tables do not depend on the
+//! pixels' offsets; every deep strip is rendered from them ([`Renderer::reuse`]), computing
+//! only its own series start. **Mandelbrot views** prepare each deep strip on its own: their
+//! tables and settle tubes hold for a disc of `c` around the reference, and a disc widened to
+//! serve several octaves makes every BLA jump short and the settle tube small (measured: a
+//! group of eight octaves on one preparation left the 1e50 benchmark centre's interior pixels
+//! taking plain perturbation steps to max-iter, far slower than a preparation per strip).
+//! Strips the `f64` engine resolves need no preparation either way. Each strip's references
+//! follow from its index alone, so a resumed video renders every strip as an uninterrupted
+//! one does, to the same bytes.
 
 use crate::geometry::Geometry;
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_render::{
-    Counts, Partial, Plane, RenderControl, RenderError, RenderOptions, RenderSpec, Renderer,
+    Counts, Engine, Partial, Plane, RenderControl, RenderError, RenderOptions, RenderSpec, Renderer,
 };
 use std::sync::atomic::AtomicBool;
-
-/// Strips per prepared group: eight octaves, so a table's disc is at most 2^8 times the
-/// deepest strip's own.
-pub const GROUP: u32 = 8;
 
 /// What the strips of one video are rendered with.
 pub struct StripRenderer<'a> {
@@ -28,8 +27,8 @@ pub struct StripRenderer<'a> {
     pub spec: &'a RenderSpec,
     pub r_start: &'a Decimal,
     pub opts: RenderOptions,
-    /// The group prepared last, by its index.
-    group: Option<(u32, Renderer)>,
+    /// A Julia video's shared preparation (the flat image's).
+    shared: Option<Renderer>,
     /// References prepared so far, and the seconds they took.
     pub preparations: u32,
     pub prepare_secs: f64,
@@ -47,7 +46,7 @@ impl<'a> StripRenderer<'a> {
             spec,
             r_start,
             opts,
-            group: None,
+            shared: None,
             preparations: 0,
             prepare_secs: 0.0,
         }
@@ -75,49 +74,40 @@ impl<'a> StripRenderer<'a> {
         }
     }
 
-    /// A renderer of `spec` (strip `j`, or the flat image as `j = strips`) on its group's
-    /// references.
+    /// A renderer of `spec` (a strip or the flat image): its own preparation, or for a deep
+    /// strip of a Julia video the shared one's references.
     fn renderer(
         &mut self,
-        j: u32,
         spec: &RenderSpec,
         cancel: Option<&AtomicBool>,
     ) -> Result<Renderer, RenderError> {
-        let last = self.geometry.strips; // the flat image's index
-        let g = (j / GROUP).min(last / GROUP);
-        if self.group.as_ref().is_none_or(|(i, _)| *i != g) {
-            self.group = None;
-            let deepest = ((g + 1) * GROUP - 1).min(last);
-            let first = g * GROUP;
-            let deep_spec = if deepest == last {
-                self.flat_spec()
-            } else {
-                self.strip_spec(deepest)
-            };
-            let mut opts = self.opts;
-            if matches!(self.spec.plane, Plane::Mandelbrot { .. }) {
-                // The group's outermost strip reaches e^(span·(deepest − first)) times as far
-                // as its deepest (the flat image's half-diagonal is about its radius·√2).
-                let octaves = f64::from(deepest - first) * self.geometry.span();
-                opts.deep.disc_margin = opts.deep.disc_margin.max(1.0) * octaves.exp() * 1.5;
+        let julia = matches!(self.spec.plane, Plane::Julia { .. });
+        if julia && self.opts.engine.resolve(spec) != Engine::F64 {
+            if self.shared.is_none() {
+                let flat = self.flat_spec();
+                let r = self.prepare(&flat, cancel)?;
+                self.shared = Some(r);
             }
-            let t = std::time::Instant::now();
-            let r = Renderer::new(&deep_spec, &opts, cancel)?;
+            let shared = self.shared.as_ref().expect("prepared above");
+            if let Some(r) = shared.reuse(spec)? {
+                return Ok(r);
+            }
+        }
+        self.prepare(spec, cancel)
+    }
+
+    fn prepare(
+        &mut self,
+        spec: &RenderSpec,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Renderer, RenderError> {
+        let t = std::time::Instant::now();
+        let r = Renderer::new(spec, &self.opts, cancel)?;
+        if r.bits().is_some() {
             self.preparations += 1;
             self.prepare_secs += t.elapsed().as_secs_f64();
-            self.group = Some((g, r));
         }
-        let (_, group) = self.group.as_ref().expect("prepared above");
-        if let Some(r) = group.reuse(spec)? {
-            return Ok(r);
-        }
-        if group.spec() == spec {
-            return Renderer::new(spec, &self.opts, cancel);
-        }
-        // The f64 engine keeps no references; a view outside the group's disc (a nucleus
-        // far off-centre) gets its own.
-        self.preparations += u32::from(group.bits().is_some());
-        Renderer::new(spec, &self.opts, cancel)
+        Ok(r)
     }
 
     /// Renders strip `j` (or the flat image for `j = strips`); `Ok(None)` when `cancel` stopped
@@ -132,7 +122,7 @@ impl<'a> StripRenderer<'a> {
         } else {
             self.strip_spec(j)
         };
-        let r = match self.renderer(j, &spec, cancel) {
+        let r = match self.renderer(&spec, cancel) {
             Ok(r) => r,
             Err(RenderError::Cancelled) => return Ok(None),
             Err(e) => return Err(e),
