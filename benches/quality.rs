@@ -9,45 +9,15 @@
 //!
 //! 160×90 pixels of the 1e50 and 4e533 locations of `benches/locations`, all threads.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::benchmark_view as location;
 use criterion::{Criterion, criterion_group, criterion_main};
-use jungck::core::{Decimal, SchemeKind, SchemeParams};
 use jungck::render::colour::sample_offset;
-use jungck::render::{Plane, RenderOptions, RenderSpec, Renderer, View};
+use jungck::render::{RenderOptions, Renderer};
 use std::hint::black_box;
 use std::time::Duration;
-
-/// A view of `benches/locations/NAME.toml` (classical Mandelbrot) at `w`×`h`.
-fn location(name: &str, w: u32, h: u32) -> RenderSpec {
-    let file = format!(
-        "{}/benches/locations/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let t: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
-    let s = |k: &str| t[k].as_str().unwrap().to_string();
-    let (re, im) = (s("real"), s("imag"));
-    let zoom = s("zoom").to_ascii_lowercase();
-    let (m, e) = zoom.split_once('e').unwrap();
-    let radius = format!("{}e-{}", 2.0 / m.parse::<f64>().unwrap(), e);
-    let d = |s: &str| s.parse::<Decimal>().unwrap();
-    let params = SchemeParams::new(SchemeKind::Picard, 2, d("1"), d("1"), d("1")).unwrap();
-    RenderSpec {
-        params,
-        plane: Plane::Mandelbrot {
-            z0: "0".parse().unwrap(),
-        },
-        view: View {
-            center: format!("{re}{}{im}i", if im.starts_with('-') { "" } else { "+" })
-                .parse()
-                .unwrap(),
-            radius: d(&radius),
-            width: w,
-            height: h,
-            map: jungck_render::PixelMap::Grid,
-        },
-        max_iter: t["iterations"].as_integer().unwrap() as u32,
-        bailout: None,
-    }
-}
 
 fn quality(c: &mut Criterion) {
     let mut g = c.benchmark_group("quality");

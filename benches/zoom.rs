@@ -11,10 +11,13 @@
 //!
 //! `scripts/zoom-cost.sh` measures the whole 1280×720 video both ways, whole processes.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use criterion::{Criterion, criterion_group, criterion_main};
-use jungck::core::{Decimal, SchemeKind, SchemeParams};
+use jungck::core::Decimal;
 use jungck::render::colour::{Colourer, Colouring};
-use jungck::render::{Plane, RenderOptions, RenderSpec, Renderer, View};
+use jungck::render::{RenderOptions, RenderSpec, Renderer};
 use jungck_zoom::{Assembler, FrameTable, Geometry, StripRenderer};
 use std::hint::black_box;
 use std::time::Duration;
@@ -24,28 +27,9 @@ const H: u32 = 180;
 
 /// The 1e50 benchmark view's centre and max-iter, at radius `r_end`, `W`×`H`.
 fn view(r_end: &str) -> RenderSpec {
-    let file = format!("{}/benches/locations/1e50.toml", env!("CARGO_MANIFEST_DIR"));
-    let t: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
-    let s = |k: &str| t[k].as_str().unwrap().to_string();
-    let (re, im) = (s("real"), s("imag"));
-    let d = |s: &str| s.parse::<Decimal>().unwrap();
-    RenderSpec {
-        params: SchemeParams::new(SchemeKind::Picard, 2, d("1"), d("1"), d("1")).unwrap(),
-        plane: Plane::Mandelbrot {
-            z0: "0".parse().unwrap(),
-        },
-        view: View {
-            center: format!("{re}{}{im}i", if im.starts_with('-') { "" } else { "+" })
-                .parse()
-                .unwrap(),
-            radius: d(r_end),
-            width: W,
-            height: H,
-            map: jungck_render::PixelMap::Grid,
-        },
-        max_iter: t["iterations"].as_integer().unwrap() as u32,
-        bailout: None,
-    }
+    let mut v = common::benchmark_view("1e50", W, H);
+    v.view.radius = r_end.parse().unwrap();
+    v
 }
 
 fn zoom(c: &mut Criterion) {

@@ -11,9 +11,8 @@
 
 mod common;
 
-use common::{boundary_point, mandel, spec};
+use common::{boundary_point, mandel, repelling_fixed_point, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
-use jungck::mpfr::points::{Class, fixed_points};
 use jungck::render::{Counts, DeepOptions, Engine, Plane, RenderOptions, RenderSpec, Renderer};
 
 const LIMIT: u64 = 4 << 30;
@@ -128,22 +127,8 @@ fn check(name: &str, s: &RenderSpec) {
 /// self-similar there at every scale).
 fn julia_view(p: &SchemeParams, c: &str, radius: &str, max_iter: u32) -> RenderSpec {
     let c: ComplexDecimal = c.parse().unwrap();
-    let fp = fixed_points(p, &c, 480).unwrap();
-    let rep = fp
-        .iter()
-        .find(|f| f.multiplier.class == Class::Repelling)
-        .expect("a repelling fixed point");
-    let (re, im) = rep.point.strings(480).unwrap();
-    let sign = if im.starts_with('-') { "" } else { "+" };
-    spec(
-        p,
-        Plane::Julia { c },
-        &format!("{re}{sign}{im}i"),
-        radius,
-        W,
-        H,
-        max_iter,
-    )
+    let center = repelling_fixed_point(p, &c, 480);
+    spec(p, Plane::Julia { c }, &center, radius, W, H, max_iter)
 }
 
 const DEPTHS: [&str; 4] = ["2e-3", "1e-50", "1e-300", "1e-400"];

@@ -9,9 +9,8 @@
 
 mod common;
 
-use common::{boundary_point, mandel, spec};
+use common::{boundary_point, mandel, repelling_fixed_point, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
-use jungck::mpfr::points::{Class, fixed_points};
 use jungck::mpfr::reference::MIN_CYCLE_STEPS;
 use jungck::render::{
     Counts, DeepError, DeepOptions, DeepStats, Engine, Plane, RenderOptions, RenderSpec, Renderer,
@@ -200,17 +199,7 @@ fn ishikawa_cubic_1e20() {
 fn repelling_julia_view(radius: &str, max_iter: u32) -> RenderSpec {
     let p = params(SchemeKind::Ishikawa, 2, "0.6", "0.3");
     let c: ComplexDecimal = "-0.4+0.6i".parse().unwrap();
-    let fp = fixed_points(&p, &c, 340).unwrap();
-    let rep = fp
-        .iter()
-        .find(|f| f.multiplier.class == Class::Repelling)
-        .expect("a repelling fixed point");
-    let (re, im) = rep.point.strings(340).unwrap();
-    let center = if im.starts_with('-') {
-        format!("{re}{im}i")
-    } else {
-        format!("{re}+{im}i")
-    };
+    let center = repelling_fixed_point(&p, &c, 340);
     spec(&p, Plane::Julia { c }, &center, radius, 24, 18, max_iter)
 }
 

@@ -7,9 +7,8 @@
 
 mod common;
 
-use common::{mandel, spec};
+use common::{mandel, repelling_fixed_point, spec};
 use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
-use jungck::mpfr::points::{Class, fixed_points};
 use jungck::render::colour::{Colourer, Colouring};
 use jungck::render::{Counts, Plane, RenderOptions, RenderSpec, Renderer};
 use jungck_zoom::{Assembler, FrameTable, Geometry, StripRenderer};
@@ -145,22 +144,8 @@ fn picard_frames_match_stills_shallow_1e50_and_1e300() {
 fn repelling_julia(r_end: &str) -> RenderSpec {
     let p = params(SchemeKind::JungckIshikawa, "0.6", "0.3");
     let c: ComplexDecimal = "-0.4+0.6i".parse().unwrap();
-    let fp = fixed_points(&p, &c, 340).unwrap();
-    let rep = fp
-        .iter()
-        .find(|f| f.multiplier.class == Class::Repelling)
-        .expect("a repelling fixed point");
-    let (re, im) = rep.point.strings(340).unwrap();
-    let sign = if im.starts_with('-') { "" } else { "+" };
-    spec(
-        &p,
-        Plane::Julia { c },
-        &format!("{re}{sign}{im}i"),
-        r_end,
-        W,
-        H,
-        3000,
-    )
+    let center = repelling_fixed_point(&p, &c, 340);
+    spec(&p, Plane::Julia { c }, &center, r_end, W, H, 3000)
 }
 
 #[test]

@@ -2,7 +2,8 @@
 //! cross-crate tests and the benches (`benches/deep.rs` and `benches/render.rs` include this
 //! file by path).
 
-use jungck::core::{ComplexDecimal, SchemeParams};
+use jungck::core::{ComplexDecimal, Decimal, SchemeKind, SchemeParams};
+use jungck::mpfr::points::{Class, fixed_points};
 use jungck::render::{
     Counts, Engine, EngineOptions, Plane, RenderError, RenderOptions, RenderSpec, Renderer, View,
 };
@@ -104,4 +105,46 @@ pub fn boundary_point(
             b = mid;
         }
     }
+}
+
+/// A repelling fixed point of `p`'s scheme at `c` to `digits` digits, as a centre: it lies on
+/// the Julia set, which is self-similar around it at every scale.
+#[allow(dead_code)] // (for the deep Julia views)
+pub fn repelling_fixed_point(p: &SchemeParams, c: &ComplexDecimal, digits: usize) -> String {
+    let fp = fixed_points(p, c, digits).unwrap();
+    let rep = fp
+        .iter()
+        .find(|f| f.multiplier.class == Class::Repelling)
+        .expect("a repelling fixed point");
+    let (re, im) = rep.point.strings(digits).unwrap();
+    let sign = if im.starts_with('-') { "" } else { "+" };
+    format!("{re}{sign}{im}i")
+}
+
+/// The benchmark view `benches/locations/NAME.toml` (the classical set, its centre, radius
+/// 2/zoom and max-iter) at `w`×`h`.
+#[allow(dead_code)] // (for the benches)
+pub fn benchmark_view(name: &str, w: u32, h: u32) -> RenderSpec {
+    let file = format!(
+        "{}/benches/locations/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let t: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
+    let s = |k: &str| t[k].as_str().unwrap().to_string();
+    let (re, im) = (s("real"), s("imag"));
+    let zoom = s("zoom").to_ascii_lowercase();
+    let (m, e) = zoom.split_once('e').unwrap();
+    let radius = format!("{}e-{}", 2.0 / m.parse::<f64>().unwrap(), e);
+    let d = |s: &str| s.parse::<Decimal>().unwrap();
+    let params = SchemeParams::new(SchemeKind::Picard, 2, d("1"), d("1"), d("1")).unwrap();
+    let center = format!("{re}{}{im}i", if im.starts_with('-') { "" } else { "+" });
+    spec(
+        &params,
+        mandel(),
+        &center,
+        &radius,
+        w,
+        h,
+        t["iterations"].as_integer().unwrap() as u32,
+    )
 }

@@ -1,31 +1,12 @@
 //! The `jungck` binary as a user meets it: the interface contracts, the paper's Table 1, and
 //! clear one-line errors for bad input that never touch existing files.
 
+mod common;
+
+use common::{jungck, scratch, stderr, stdout};
 use jungck_render::npy::read_npy_u32;
 use std::path::PathBuf;
 use std::process::{Command, Output};
-
-fn jungck(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jungck-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 #[test]
 fn default_orbit_reproduces_quadratic_table_1() {

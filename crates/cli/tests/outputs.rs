@@ -3,29 +3,13 @@
 //! disk, ends with a clear error where it cannot write, and leaves no temporary file behind.
 //! Tests that need root (mknod, mount) say why they are skipped otherwise.
 
+mod common;
+
+use common::{jungck, scratch, stderr};
 use std::fs;
 use std::os::unix::fs::{FileTypeExt, symlink};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-
-fn jungck(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jungck-outputs-{tag}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -3,26 +3,11 @@
 //! refusals. The ffmpeg tests print why they skip where ffmpeg is absent, unless
 //! `JUNGCK_REQUIRE_FFMPEG` is set (CI installs ffmpeg and sets it, so they cannot skip there).
 
+mod common;
+
+use common::{jungck, scratch, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("jungck-zoom-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn jungck(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 /// Whether ffmpeg and ffprobe can run here; panics where they are required but missing.
 fn have_ffmpeg(test: &str) -> bool {

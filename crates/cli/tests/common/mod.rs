@@ -1,5 +1,6 @@
-//! What the server's tests and bench share: a `jungck serve` on a free port, and the benchmark
-//! views of `benches/locations`. (`benches/serve.rs` includes this file by path.)
+//! What the binary's tests and the server's bench share: running `jungck`, scratch
+//! directories, a `jungck serve` on a free port, and the benchmark views of
+//! `benches/locations`. (`benches/serve.rs` includes this file by path.)
 
 #![allow(dead_code)] // (not every includer uses every item)
 
@@ -7,8 +8,33 @@ use jungck_core::decimal::ComplexDecimal;
 use jungck_core::real::Real;
 use jungck_mpfr::Mpfr;
 use std::io::{BufRead, BufReader};
-use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+
+/// `jungck ARGS`, its standard input closed.
+pub fn jungck(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jungck"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("the binary runs")
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// An empty directory of this test process for `tag`.
+pub fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("jungck-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
 
 /// A `jungck serve --port 0` with `extra` options, stopped when dropped.
 pub struct Server {
