@@ -706,10 +706,7 @@ fn interrupted_render_leaves_no_output_and_resumes_to_the_same_bytes() {
 
     let mut resume = args(&png, &npy);
     resume.push("--resume".into());
-    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(&resume)
-        .output()
-        .unwrap();
+    let o = jungck(&resume);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read(&png).unwrap(),
@@ -725,10 +722,7 @@ fn interrupted_render_leaves_no_output_and_resumes_to_the_same_bytes() {
     );
     // A checkpoint never resumes a different render.
     std::fs::write(&checkpoint, b"JUNGCK-CHECKPOINT 1\ngarbage").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(&resume)
-        .output()
-        .unwrap();
+    let o = jungck(&resume);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(
         std::fs::read(&png).unwrap(),

@@ -96,10 +96,7 @@ fn ffprobe_confirms_the_frames_size_rate_and_duration_asked_for() {
             strips.to_str().unwrap(),
         ],
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(&args)
-        .output()
-        .unwrap();
+    let o = jungck(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     let probe = Command::new("ffprobe")
         .args([
@@ -167,12 +164,7 @@ fn an_interrupted_zoom_resumes_to_the_same_bytes() {
     let d = scratch("resume");
     let extra = ["--fps", "12", "--duration", "2", "--max-iter", "20000"];
     let full = d.join("full.mp4");
-    let o = jungck(
-        &zoom_args(&full, "160", "90", &extra)
-            .iter()
-            .map(|s| s.as_str())
-            .collect::<Vec<_>>(),
-    );
+    let o = jungck(&zoom_args(&full, "160", "90", &extra));
     assert!(o.status.success(), "{}", stderr(&o));
     let cut = d.join("cut.mp4");
     let args = zoom_args(&cut, "160", "90", &extra);
@@ -203,10 +195,7 @@ fn an_interrupted_zoom_resumes_to_the_same_bytes() {
     assert!(work.exists(), "the finished work is kept");
     let mut resume = args.clone();
     resume.push("--resume".into());
-    let o = Command::new(env!("CARGO_BIN_EXE_jungck"))
-        .args(&resume)
-        .output()
-        .unwrap();
+    let o = jungck(&resume);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         std::fs::read(&cut).unwrap(),
@@ -221,10 +210,7 @@ fn an_interrupted_zoom_resumes_to_the_same_bytes() {
 fn impossible_zooms_are_refused_before_any_work() {
     let d = scratch("refuse");
     let out = d.join("z.mp4");
-    let run = |extra: &[&str], w: &str| {
-        let a = zoom_args(&out, w, "36", extra);
-        jungck(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>())
-    };
+    let run = |extra: &[&str], w: &str| jungck(&zoom_args(&out, w, "36", extra));
     let refused = |o: &Output, words: &str| {
         assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
         assert!(stderr(o).contains(words), "{words}: {}", stderr(o));

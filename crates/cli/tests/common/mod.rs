@@ -11,8 +11,8 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 
-/// `jungck ARGS`, its standard input closed.
-pub fn jungck(args: &[&str]) -> Output {
+/// `jungck ARGS` (borrowed or owned strings), its standard input closed.
+pub fn jungck<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_jungck"))
         .args(args)
         .stdin(Stdio::null())
