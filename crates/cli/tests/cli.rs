@@ -817,7 +817,33 @@ fn bench_quick_reports_every_measurement_in_a_sensible_order() {
     for r in cost {
         assert!(r["ns_per_iter"].as_f64().unwrap() > 0.0, "{r}");
         assert!(r["ns_per_iter_all_threads"].as_f64().unwrap() > 0.0, "{r}");
+        // Round-by-round summaries: quartiles around the median.
+        for s in [
+            &r["times_f64"],
+            &r["all_threads_speedup"],
+            &r["all_threads"],
+        ] {
+            let q = |k: &str| s[k].as_f64().unwrap();
+            assert!(q("q1") <= q("median") && q("median") <= q("q3"), "{r}");
+        }
     }
+    // Every row was sampled in every kept round; the host record says which were kept.
+    let host = &v["iteration_cost_host"];
+    let rounds = host["rounds"].as_u64().unwrap();
+    let dropped = host["dropped_rounds"].as_u64().unwrap();
+    assert_eq!(host["kept"].as_array().unwrap().len() as u64, rounds);
+    assert_eq!(
+        host["probe_ns_per_unit"].as_array().unwrap().len() as u64,
+        rounds
+    );
+    assert!(
+        cost.iter().all(|r| r["samples"] == rounds - dropped),
+        "{host}"
+    );
+    assert_eq!(
+        v["mpfr_precision_steps"].as_array().unwrap().len(),
+        3 * 3 * 7
+    );
     // Rows labelled right: f64 below MPFR-128 below MPFR-1024, summed over the 9 schemes and
     // degrees. Idle, each row's margin is about 10×; row by row, one quick measurement that a
     // build beside the test preempted inverted a pair (4 370 vs 4 306 ns), so the test
@@ -853,6 +879,7 @@ fn bench_quick_reports_every_measurement_in_a_sensible_order() {
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     for section in [
         "## Findings",
+        "rounds, every row sampled once per round",
         "## Cost of one scheme step",
         "## Engines",
         "## Orbit agreement",

@@ -1,12 +1,13 @@
 //! The study's views and the render engines run on them: throughput (one thread and all
 //! threads) and the fraction of pixels whose count differs from direct MPFR.
 
-use super::timing::{Stats, measure_job};
+use super::timing::{Budget, Row, Stats, Wall, measure};
 use anyhow::{Context, Result};
 use jungck_core::decimal::{ComplexDecimal, Decimal};
 use jungck_core::{SchemeKind, SchemeParams};
 use jungck_mpfr::points::{Class, fixed_points};
 use jungck_render::{Counts, Engine, Plane, RenderOptions, RenderSpec, Renderer, View};
+use std::cell::RefCell;
 
 /// A view centred where the fractal has structure at every scale, so that its counts vary
 /// across the image at any radius.
@@ -110,6 +111,8 @@ pub struct EngineRow {
     pub threads: usize,
     /// ns per render.
     pub time: Stats,
+    /// The one-thread render's time over this one's, round by round.
+    pub speedup: Stats,
     pub pixels: u64,
     /// `Σ min(count, max_iter)`: the iterations the image stands for, whatever was skipped.
     pub pixel_iterations: u64,
@@ -126,8 +129,9 @@ impl EngineRow {
     }
 }
 
-/// Renders `spec` with every engine on one thread and on `threads`, `samples` times each
-/// (direct MPFR `mpfr_samples` times: it is two orders of magnitude slower).
+/// Renders `spec` with every engine on one thread and on `threads`: `samples` rounds, each
+/// rendering once with every engine and thread count in turn (direct MPFR only in the first
+/// `mpfr_samples` rounds: it is two orders of magnitude slower).
 pub fn engine_throughput(
     spec: &RenderSpec,
     threads: usize,
@@ -136,32 +140,61 @@ pub fn engine_throughput(
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<EngineRow>> {
     let truth = render_with(spec, Engine::Mpfr)?;
-    let mut rows = Vec::new();
     let mut counts = [1, threads.max(1)].to_vec();
     counts.dedup();
+    let mut cases = Vec::new();
     for engine in ENGINES {
         for &t in &counts {
-            progress(&format!("{} on {t} thread(s)", engine.name()));
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(t)
                 .build()
                 .context("thread pool")?;
-            let n = if engine == Engine::Mpfr {
+            cases.push((engine, t, pool, RefCell::new(None)));
+        }
+    }
+    progress(&format!("engines: {} rows, {samples} rounds", cases.len()));
+    let mut rows: Vec<Row> = cases
+        .iter()
+        .map(|(engine, _, pool, out)| {
+            let rounds = if *engine == Engine::Mpfr {
                 mpfr_samples
             } else {
                 samples
             };
-            let (time, out) = measure_job(n, || pool.install(|| render_with(spec, engine)));
-            let out = out?;
-            rows.push(EngineRow {
+            Row::job(rounds, move || {
+                out.replace(Some(pool.install(|| render_with(spec, *engine))));
+            })
+        })
+        .collect();
+    let budget = Budget {
+        rounds: samples.max(mpfr_samples),
+        ..Budget::QUICK
+    };
+    let timings = measure(&Wall::new(), &budget, &mut rows, None);
+    drop(rows);
+    let one_thread: Vec<usize> = cases
+        .iter()
+        .map(|c| {
+            cases
+                .iter()
+                .position(|d| d.0 == c.0)
+                .expect("every engine runs on one thread")
+        })
+        .collect();
+    cases
+        .into_iter()
+        .enumerate()
+        .map(|(i, (engine, t, _, out))| {
+            let out = out.into_inner().expect("every row ran")?;
+            Ok(EngineRow {
                 engine,
                 threads: t,
-                time,
+                time: timings.stats(i),
+                speedup: timings.ratio(one_thread[i], i),
                 pixels: out.counts.len() as u64,
                 pixel_iterations: out.counts.iter().map(|&c| u64::from(c)).sum(),
                 disagreement: truth.fraction_differing(&out),
-            });
-        }
-    }
-    Ok(rows)
+            })
+        })
+        .collect()
 }

@@ -116,7 +116,7 @@ pub fn measure(plan: &Plan, quiet: bool) -> Result<Results> {
             eprint!("\r\x1b[Kbench: {what}");
         }
     };
-    let cost = cost::iteration_cost(&plan.budget, plan.threads, progress);
+    let cost = cost::iteration_cost(&plan.budget, plan.threads, progress)?;
     let julia = engines::julia_view(CENTER_DIGITS)?;
     let misiurewicz = engines::misiurewicz_view();
     let engine_spec = julia.spec(
@@ -156,7 +156,10 @@ pub fn measure(plan: &Plan, quiet: bool) -> Result<Results> {
     Ok(Results {
         plan: plan.clone(),
         kernel: jungck_render::engine::KernelChoice::select(jungck_render::Isa::Auto).name(),
-        cost,
+        cost: cost.rows,
+        precision_steps: cost.precision_steps,
+        host: cost.timings.host_json(),
+        rounds: cost.timings.rounds(),
         engine_view: engine_spec,
         engine_view_name: julia.name.clone(),
         engines: engine_rows,

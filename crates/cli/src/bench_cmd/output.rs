@@ -5,8 +5,9 @@ use super::Plan;
 use super::accuracy::{
     DepthRow, FIXED_POINT_BITS, FixedPointRow, NEWTON_DIGITS, ORBIT_BITS, ORBIT_TOLERANCE, OrbitRow,
 };
-use super::cost::{CostRow, NumberType};
+use super::cost::{CostRow, NumberType, PrecisionStep};
 use super::engines::EngineRow;
+use super::timing::Stats;
 use anyhow::{Context, Result};
 use jungck_plot::{LinePlot, Series, Style};
 use jungck_render::{Engine, RenderSpec, write_bytes_atomic};
@@ -19,6 +20,11 @@ pub struct Results {
     pub plan: Plan,
     pub kernel: &'static str,
     pub cost: Vec<CostRow>,
+    pub precision_steps: Vec<PrecisionStep>,
+    /// The cost rounds' host probe (see `timing::Timings::host_json`).
+    pub host: Value,
+    /// Cost rounds in all and dropped for their probe.
+    pub rounds: (usize, usize),
     pub engine_view: RenderSpec,
     pub engine_view_name: String,
     pub engines: Vec<EngineRow>,
@@ -80,10 +86,14 @@ impl Results {
                     "ns_per_iter": r.one_thread.median,
                     "ns_per_iter_min": r.one_thread.min,
                     "ns_per_iter_max": r.one_thread.max,
+                    "ns_per_iter_q1": r.one_thread.q1,
+                    "ns_per_iter_q3": r.one_thread.q3,
                     "samples": r.one_thread.samples,
                     "threads": r.threads,
                     "ns_per_iter_all_threads": r.all_threads.median,
                     "all_threads": r.all_threads.json(),
+                    "times_f64": r.times_f64.json(),
+                    "all_threads_speedup": r.speedup.json(),
                 })
             })
             .collect();
@@ -97,7 +107,10 @@ impl Results {
                     "seconds": e.time.median * 1e-9,
                     "seconds_min": e.time.min * 1e-9,
                     "seconds_max": e.time.max * 1e-9,
+                    "seconds_q1": e.time.q1 * 1e-9,
+                    "seconds_q3": e.time.q3 * 1e-9,
                     "samples": e.time.samples,
+                    "speedup_over_one_thread": e.speedup.json(),
                     "pixels": e.pixels,
                     "pixels_per_s": e.pixels_per_s(),
                     "iterations_per_s": e.iterations_per_s(),
@@ -162,6 +175,14 @@ impl Results {
             "threads": self.plan.threads,
             "kernel": self.kernel,
             "iteration_cost": cost,
+            "iteration_cost_host": self.host,
+            "mpfr_precision_steps": self.precision_steps.iter().map(|p| json!({
+                "scheme": p.scheme.name(),
+                "n": p.n,
+                "from_bits": p.from_bits,
+                "bits": p.bits,
+                "ratio": p.ratio.json(),
+            })).collect::<Vec<_>>(),
             "engines": {
                 "view": self.engine_view_name,
                 "center": v.center.to_string(),
@@ -189,31 +210,30 @@ impl Results {
             "scheme".into(),
             "n".into(),
             "ns/step 1 thread".into(),
-            "spread".into(),
+            "IQR".into(),
             format!("ns/step {t} threads"),
+            "speed-up".into(),
             "× f64".into(),
         ];
         let rows = self.cost.iter().map(|r| {
-            let f64_ns = self
-                .ns(NumberType::F64, r.scheme.name(), r.n)
-                .unwrap_or(f64::NAN);
             vec![
                 r.number_type.name().to_string(),
                 r.number_type.bits().to_string(),
                 r.scheme.name().to_string(),
                 r.n.to_string(),
                 format!("{:.2}", r.one_thread.median),
-                format!("{:.0}%", 100.0 * r.one_thread.spread()),
+                format!("±{:.0}%", 50.0 * r.one_thread.iqr()),
                 format!("{:.2}", r.all_threads.median),
-                format!("{:.1}", r.one_thread.median / f64_ns),
+                format!("{}", Range(&r.speedup, 2)),
+                format!("{}", Range(&r.times_f64, 1)),
             ]
         });
-        table(md, &head, &[6, 5, 9, 2, 16, 7, 16, 8], rows)
+        table(md, &head, &[6, 5, 9, 2, 16, 5, 16, 16, 16], rows)
     }
 
     fn engine_table(&self, md: bool) -> String {
         let head = [
-            "engine", "threads", "seconds", "Mpixel/s", "Giter/s", "≠ mpfr",
+            "engine", "threads", "seconds", "IQR", "speed-up", "Mpixel/s", "Giter/s", "≠ mpfr",
         ]
         .map(String::from);
         let rows = self.engines.iter().map(|e| {
@@ -221,12 +241,14 @@ impl Results {
                 e.engine.name().to_string(),
                 e.threads.to_string(),
                 format!("{:.4}", e.time.median * 1e-9),
+                format!("±{:.0}%", 50.0 * e.time.iqr()),
+                format!("{}", Range(&e.speedup, 2)),
                 format!("{:.3}", e.pixels_per_s() * 1e-6),
                 format!("{:.3}", e.iterations_per_s() * 1e-9),
                 format!("{:.1}%", 100.0 * e.disagreement),
             ]
         });
-        table(md, &head, &[12, 7, 10, 9, 9, 8], rows)
+        table(md, &head, &[12, 7, 10, 5, 16, 9, 9, 8], rows)
     }
 
     fn orbit_table(&self, md: bool) -> String {
@@ -295,17 +317,7 @@ impl Results {
     }
 
     fn findings(&self) -> Vec<String> {
-        let mut out = Vec::new();
-        let f64_ns = self.ns(NumberType::F64, "ishikawa", 2);
-        for bits in [128, 1024, 16384] {
-            if let (Some(m), Some(f)) = (self.ns(NumberType::Mpfr(bits), "ishikawa", 2), f64_ns) {
-                out.push(format!(
-                    "One Ishikawa step (n = 2) costs {m:.0} ns in MPFR-{bits}, {:.0}× the f64 \
-                     step ({f:.1} ns).",
-                    m / f
-                ));
-            }
-        }
+        let mut out = self.cost_findings();
         for (view, fails, deep) in self.breakdowns() {
             out.push(match fails {
                 Some(r) => format!(
@@ -353,6 +365,139 @@ impl Results {
         out
     }
 
+    /// The cost section's findings: each comparison is stated where the inter-quartile range
+    /// of its round-by-round ratio lies on one side of the comparison, and said to be not
+    /// resolved otherwise.
+    fn cost_findings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let (rounds, dropped) = self.rounds;
+        out.push(format!(
+            "Costs are medians over {} rounds, every row sampled once per round{}; ranges are \
+             inter-quartile ranges of the round-by-round values.",
+            rounds - dropped,
+            if dropped > 0 {
+                format!(
+                    " ({dropped} of {rounds} rounds dropped: the host probe was more than {:.0}% \
+                     slower than its median)",
+                    100.0 * super::timing::PROBE_TOLERANCE
+                )
+            } else {
+                String::new()
+            }
+        ));
+        let row = |t: NumberType, scheme: &str, n: u32| {
+            self.cost
+                .iter()
+                .find(|r| r.number_type == t && r.scheme.name() == scheme && r.n == n)
+        };
+        for bits in [128, 1024, 16384] {
+            let (Some(m), Some(f)) = (
+                row(NumberType::Mpfr(bits), "ishikawa", 2),
+                row(NumberType::F64, "ishikawa", 2),
+            ) else {
+                continue;
+            };
+            let r = &m.times_f64;
+            out.push(if r.above(1.0) {
+                format!(
+                    "One Ishikawa step (n = 2) costs {:.0} ns in MPFR-{bits}, {} the f64 step \
+                     ({:.1} ns).",
+                    m.one_thread.median,
+                    Range(r, 0),
+                    f.one_thread.median
+                )
+            } else {
+                format!(
+                    "MPFR-{bits} against f64 (Ishikawa, n = 2) is not resolved: {}.",
+                    Range(r, 2)
+                )
+            });
+        }
+        let cases = self.cost.len() / NumberType::all().len();
+        let (rises, falls): (Vec<_>, Vec<_>) = (
+            self.precision_steps
+                .iter()
+                .filter(|p| p.ratio.above(1.0))
+                .collect(),
+            self.precision_steps
+                .iter()
+                .filter(|p| p.ratio.below(1.0))
+                .collect(),
+        );
+        let steps = self.precision_steps.len();
+        let unresolved: Vec<String> = self
+            .precision_steps
+            .iter()
+            .filter(|p| !p.ratio.above(1.0) && !p.ratio.below(1.0))
+            .map(|p| format!("{} n={} {}→{}", p.scheme.name(), p.n, p.from_bits, p.bits))
+            .collect();
+        let mut rise = format!(
+            "MPFR's cost rises from each precision to the next in {} of {steps} steps ({cases} \
+             schemes and degrees, {} precisions)",
+            rises.len(),
+            steps / cases.max(1) + 1
+        );
+        if !unresolved.is_empty() {
+            let _ = write!(rise, "; not resolved: {}", unresolved.join(", "));
+        }
+        if !falls.is_empty() {
+            let f: Vec<String> = falls
+                .iter()
+                .map(|p| {
+                    format!(
+                        "{} n={} {}→{} {}",
+                        p.scheme.name(),
+                        p.n,
+                        p.from_bits,
+                        p.bits,
+                        Range(&p.ratio, 2)
+                    )
+                })
+                .collect();
+            let _ = write!(rise, "; falls: {}", f.join(", "));
+        }
+        rise.push('.');
+        out.push(rise);
+        let mpfr53: Vec<&CostRow> = self
+            .cost
+            .iter()
+            .filter(|r| r.number_type == NumberType::Mpfr(53))
+            .collect();
+        let cheaper = mpfr53.iter().filter(|r| r.times_f64.above(1.0)).count();
+        let lo = mpfr53
+            .iter()
+            .map(|r| r.times_f64.median)
+            .fold(f64::INFINITY, f64::min);
+        let hi = mpfr53
+            .iter()
+            .map(|r| r.times_f64.median)
+            .fold(0.0, f64::max);
+        out.push(format!(
+            "f64 is cheaper than MPFR-53 in {cheaper} of {} schemes and degrees (MPFR-53 costs \
+             {lo:.0}× to {hi:.0}× the f64 step).",
+            mpfr53.len()
+        ));
+        let t = self.plan.threads;
+        if t > 1 {
+            let gains = self.cost.iter().filter(|r| r.speedup.above(1.5)).count();
+            let worst = self
+                .cost
+                .iter()
+                .min_by(|a, b| a.speedup.median.total_cmp(&b.speedup.median));
+            if let Some(w) = worst {
+                out.push(format!(
+                    "{t} threads, each stepping its own orbit, give more than 1.5× in {gains} of \
+                     {} rows (the whole inter-quartile range above 1.5×); the least is {} with \
+                     {}.",
+                    self.cost.len(),
+                    format!("{} {} n={}", w.number_type.label(), w.scheme.name(), w.n),
+                    Range(&w.speedup, 2)
+                ));
+            }
+        }
+        out
+    }
+
     fn heading(&self) -> String {
         let v = &self.engine_view.view;
         format!(
@@ -371,7 +516,10 @@ impl Results {
 
     pub fn table(&self) -> String {
         let mut s = format!("# jungck bench: {}\n\n", self.heading());
-        s.push_str("## iteration cost (median of the samples; spread = (max-min)/median)\n");
+        s.push_str(
+            "## iteration cost (median over rounds; IQR = half the inter-quartile range; \
+             speed-up and × f64 within each round: median [q1, q3])\n",
+        );
         s.push_str(&self.cost_table(false));
         s.push_str("\n## engines on the fixed view\n");
         s.push_str(&self.engine_table(false));
@@ -392,12 +540,12 @@ impl Results {
 
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "number_type,bits,n,scheme,ns_per_iter,ns_per_iter_min,ns_per_iter_max,samples,threads,ns_per_iter_all_threads\n",
+            "number_type,bits,n,scheme,ns_per_iter,ns_per_iter_min,ns_per_iter_max,samples,threads,ns_per_iter_all_threads,ns_per_iter_q1,ns_per_iter_q3,times_f64,all_threads_speedup\n",
         );
         for r in &self.cost {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.number_type.name(),
                 r.number_type.bits(),
                 r.n,
@@ -407,7 +555,11 @@ impl Results {
                 r.one_thread.max,
                 r.one_thread.samples,
                 r.threads,
-                r.all_threads.median
+                r.all_threads.median,
+                r.one_thread.q1,
+                r.one_thread.q3,
+                r.times_f64.median,
+                r.speedup.median
             );
         }
         s.push_str("\nengine,threads,seconds,seconds_min,seconds_max,pixels_per_s,iterations_per_s,disagreement_with_mpfr\n");
@@ -572,9 +724,12 @@ impl Results {
         }
         s.push_str("\n## Cost of one scheme step\n\n");
         s.push_str(
-            "The orbit of the paper's Table 1 start (c = 0.1), which converges, so operands keep \
-             their size. Median of the samples; spread = (max − min)/median; the all-threads \
-             column is wall time per step with every thread stepping its own orbit.\n\n",
+            "The orbit of the paper's Table 1 start at c = 0.1+0.1i, which converges, so \
+             operands keep their size. Every row is sampled once per round, the rounds one after \
+             another, so that every row sees the same host; the cost is the median over the \
+             rounds, IQR half the inter-quartile range relative to it. The all-threads column \
+             is wall time per step with every thread stepping its own orbit; speed-up and × f64 \
+             are ratios taken within each round, given as median [q1, q3].\n\n",
         );
         s.push_str(&self.cost_table(true));
         s.push_str("\n## Engines on the fixed view\n\n");
@@ -690,5 +845,15 @@ fn table_row(s: &mut String, md: bool, cells: &[String], widths: &[usize]) {
             .map(|(c, w)| format!("{c:>w$}"))
             .collect();
         let _ = writeln!(s, "{}", line.join("  ").trim_end());
+    }
+}
+
+/// A round-by-round ratio as `median× [q1, q3]` with `digits` decimals.
+struct Range<'a>(&'a Stats, usize);
+
+impl std::fmt::Display for Range<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (s, d) = (self.0, self.1);
+        write!(f, "{:.d$}× [{:.d$}, {:.d$}]", s.median, s.q1, s.q3)
     }
 }
