@@ -487,10 +487,12 @@ impl Results {
             if let Some(w) = worst {
                 out.push(format!(
                     "{t} threads, each stepping its own orbit, give more than 1.5× in {gains} of \
-                     {} rows (the whole inter-quartile range above 1.5×); the least is {} with \
-                     {}.",
+                     {} rows (the whole inter-quartile range above 1.5×); the least is {} {} \
+                     n={} with {}.",
                     self.cost.len(),
-                    format!("{} {} n={}", w.number_type.label(), w.scheme.name(), w.n),
+                    w.number_type.label(),
+                    w.scheme.name(),
+                    w.n,
                     Range(&w.speedup, 2)
                 ));
             }
