@@ -318,6 +318,28 @@ impl Results {
 
     fn findings(&self) -> Vec<String> {
         let mut out = self.cost_findings();
+        let t = self.plan.threads;
+        let scaled: Vec<String> = self
+            .engines
+            .iter()
+            .filter(|e| e.threads == t && t > 1)
+            .map(|e| {
+                let verdict = if e.speedup.above(1.0) {
+                    ""
+                } else if e.speedup.below(1.0) {
+                    " (slower: the view is too small to share)"
+                } else {
+                    " (not resolved)"
+                };
+                format!("{} {}{verdict}", e.engine.name(), Range(&e.speedup, 2))
+            })
+            .collect();
+        if !scaled.is_empty() {
+            out.push(format!(
+                "Rendering the engine view on {t} threads against one, round by round: {}.",
+                scaled.join(", ")
+            ));
+        }
         for (view, fails, deep) in self.breakdowns() {
             out.push(match fails {
                 Some(r) => format!(
