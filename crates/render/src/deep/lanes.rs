@@ -290,9 +290,19 @@ impl<'a, L: Simd> LaneTests<'a, L> {
         gather_x(&st.cur, done)
     }
 
-    /// The tests of every lane at `done` steps past `cur`, before its step.
+    /// Whether the run's tests are the common case of the classical set: no settle tube, a
+    /// main start at 0 and no critical point but the start. [`plain_steps`] then runs a copy
+    /// of its loop with those tests compiled out (LLVM kept testing the flags on every step,
+    /// about one instruction in six of the loop on AVX2).
     #[inline(always)]
-    pub(super) fn probe(
+    pub(super) fn common(&self) -> bool {
+        !self.tubes && self.s0.is_none() && self.crit.is_empty()
+    }
+
+    /// The tests of every lane at `done` steps past `cur`, before its step. With `COMMON`
+    /// the caller has checked [`LaneTests::common`], and the tests it rules out are not made.
+    #[inline(always)]
+    pub(super) fn probe<const COMMON: bool>(
         &self,
         vm: &DeltaMachine<L>,
         nd: L,
@@ -311,7 +321,12 @@ impl<'a, L: Simd> LaneTests<'a, L> {
         // A jump of at least 2^VECTOR_JUMP_LEVEL steps may be valid here.
         // SAFETY: the keys are as long as their orbit.
         let key = |i: usize| unsafe { &*cur_key[i].wrapping_add(done) };
-        let (r2, tube) = if self.tubes {
+        let (tubes, s0, crit) = if COMMON {
+            (false, None, &[][..])
+        } else {
+            (self.tubes, self.s0.as_ref(), self.crit)
+        };
+        let (r2, tube) = if tubes {
             let [r2, tube] = L::gather_pair(|i| key(i).r2_tube());
             (r2, Some(tube))
         } else {
@@ -319,7 +334,7 @@ impl<'a, L: Simd> LaneTests<'a, L> {
         };
         let bla = nd.lt_mask(&r2) & self.active & !tried;
         // (`x − 0` is `x` exactly, so a start at 0 needs no arithmetic.)
-        let (x0, t0) = match &self.s0 {
+        let (x0, t0) = match s0 {
             Some(s0) => {
                 let (mut x0, mut t0) = (x, zero);
                 x0.assign_sub(&x, s0);
@@ -336,10 +351,10 @@ impl<'a, L: Simd> LaneTests<'a, L> {
         if let Some(tau) = &self.crit_tau {
             crit_lim.mul_assign(tau);
         }
-        if !self.crit.is_empty() {
+        if !crit.is_empty() {
             let quiet = L::from_fn(|i| key(i).quiet);
             if !nd.lt_mask(&quiet) & self.active != 0 {
-                for c in self.crit {
+                for c in crit {
                     d.assign_sub(&x, c);
                     d.norm_sqr_into(&mut tt);
                     event |= tt.lt_mask(&crit_lim);
@@ -420,6 +435,23 @@ pub(super) fn plain_steps<S: Scheme, L: Simd, const DE: bool>(
     done: &mut usize,
     tried: u64,
 ) -> (Probe<L>, u64) {
+    if t.common() {
+        plain_run::<S, L, DE, true>(t, vm, dv, st, done, tried)
+    } else {
+        plain_run::<S, L, DE, false>(t, vm, dv, st, done, tried)
+    }
+}
+
+/// [`plain_steps`], with the tests [`LaneTests::common`] rules out compiled out (`COMMON`).
+#[inline(always)]
+fn plain_run<S: Scheme, L: Simd, const DE: bool, const COMMON: bool>(
+    t: &LaneTests<L>,
+    vm: &mut DeltaMachine<L>,
+    dv: &mut Deriv<L>,
+    st: &mut LaneState,
+    done: &mut usize,
+    tried: u64,
+) -> (Probe<L>, u64) {
     // A machine of its own whose address never escapes, so that its registers live in CPU
     // registers (through `vm`, every step stored them to memory); only the delta and `Δc`
     // carry over.
@@ -430,7 +462,7 @@ pub(super) fn plain_steps<S: Scheme, L: Simd, const DE: bool>(
     let mut at = *done;
     let mut nd = L::from_f64(0.0, &());
     m.delta().norm_sqr_into(&mut nd);
-    let mut pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, tried);
+    let mut pr = t.probe::<COMMON>(&m, nd, &st.cur, &st.cur_key, at, tried);
     let mut below = 0;
     'run: loop {
         // (The hot loop: kept free of the last index's tests below.)
@@ -448,7 +480,7 @@ pub(super) fn plain_steps<S: Scheme, L: Simd, const DE: bool>(
             if below != 0 || at == st.run_len {
                 break 'run;
             }
-            pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, 0);
+            pr = t.probe::<COMMON>(&m, nd, &st.cur, &st.cur_key, at, 0);
         }
         // The run's last index. Lanes that only go round a cyclic reference here stay, as
         // the lane loop would take them round (their jump lookups wait for index `s`); any
@@ -475,7 +507,7 @@ pub(super) fn plain_steps<S: Scheme, L: Simd, const DE: bool>(
         if below != 0 || at == st.run_len {
             break;
         }
-        pr = t.probe(&m, nd, &st.cur, &st.cur_key, at, 0);
+        pr = t.probe::<COMMON>(&m, nd, &st.cur, &st.cur_key, at, 0);
     }
     vm.set_delta(m.delta());
     if DE {
