@@ -97,9 +97,9 @@ fn start<R: Real>(p: &SchemeParams, ctx: &R::Ctx) -> Machine<R> {
 }
 
 /// The probe: four independent chains of 64×64→128-bit products, whose cost never changes.
-/// Like GMP's inner loops it keeps the multiplier busy, so it sees what slows MPFR down (a
-/// neighbour on the same physical core does, while a latency-bound chain hardly notices); run
-/// on every thread at once, it sees a slow core whichever it is.
+/// Like GMP's inner loops it keeps the multiplier busy, and on the shared VMs this project is
+/// measured on it slows down with MPFR (up to 2× for seconds) where a latency-bound `f64`
+/// chain keeps its speed; run on every thread at once, it sees a slow core whichever it is.
 fn probe(k: u64) {
     let mut x = [1u64, 2, 3, 4];
     for _ in 0..k * 16 {
