@@ -23,18 +23,16 @@
 set -euo pipefail
 dir=$(dirname "$0")/../benches/locations
 check=
-skip=
-for a in "$@"; do
-  if [ -n "$skip" ]; then skip=; continue; fi
-  case $a in --no-check) check=$a ;; --against) skip=1 ;; *) dir=$a ;; esac
+against=
+while [ $# -gt 0 ]; do
+  case $1 in
+    --no-check) check=$1 ;;
+    --against) against=${2:-}; shift ;;
+    *) dir=$1 ;;
+  esac
+  shift
 done
 bin=${JUNGCK:-target/release/jungck}
-against=
-prev=
-for a in "$@"; do
-  [ "$prev" = --against ] && against=$a
-  prev=$a
-done
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 n=${CHECK:-100}

@@ -182,6 +182,19 @@ pub struct PrecisionStep {
     pub ratio: Stats,
 }
 
+impl PrecisionStep {
+    /// `scheme n=N from→to`, as the report names a step.
+    pub fn label(&self) -> String {
+        format!(
+            "{} n={} {}→{}",
+            self.scheme.name(),
+            self.n,
+            self.from_bits,
+            self.bits
+        )
+    }
+}
+
 /// Measures every type × degree × scheme on one thread and on `threads`, every row once per
 /// round; `progress` is told what is being done.
 pub fn iteration_cost(

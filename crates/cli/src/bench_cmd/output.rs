@@ -45,12 +45,11 @@ fn opt_text(k: Option<usize>) -> String {
 }
 
 impl Results {
-    /// The cost of `t` for `scheme`, `n` on one thread (median ns).
-    fn ns(&self, t: NumberType, scheme: &str, n: u32) -> Option<f64> {
+    /// The cost row of `t` for `scheme`, `n`.
+    fn row(&self, t: NumberType, scheme: &str, n: u32) -> Option<&CostRow> {
         self.cost
             .iter()
             .find(|r| r.number_type == t && r.scheme.name() == scheme && r.n == n)
-            .map(|r| r.one_thread.median)
     }
 
     /// `(view, largest radius where f64 fails, worst deep-engine fraction over all radii)`.
@@ -407,15 +406,10 @@ impl Results {
                 String::new()
             }
         ));
-        let row = |t: NumberType, scheme: &str, n: u32| {
-            self.cost
-                .iter()
-                .find(|r| r.number_type == t && r.scheme.name() == scheme && r.n == n)
-        };
         for bits in [128, 1024, 16384] {
             let (Some(m), Some(f)) = (
-                row(NumberType::Mpfr(bits), "ishikawa", 2),
-                row(NumberType::F64, "ishikawa", 2),
+                self.row(NumberType::Mpfr(bits), "ishikawa", 2),
+                self.row(NumberType::F64, "ishikawa", 2),
             ) else {
                 continue;
             };
@@ -451,7 +445,7 @@ impl Results {
             .precision_steps
             .iter()
             .filter(|p| !p.ratio.above(1.0) && !p.ratio.below(1.0))
-            .map(|p| format!("{} n={} {}→{}", p.scheme.name(), p.n, p.from_bits, p.bits))
+            .map(PrecisionStep::label)
             .collect();
         let mut rise = format!(
             "MPFR's cost rises from each precision to the next in {} of {steps} steps ({cases} \
@@ -465,16 +459,7 @@ impl Results {
         if !falls.is_empty() {
             let f: Vec<String> = falls
                 .iter()
-                .map(|p| {
-                    format!(
-                        "{} n={} {}→{} {}",
-                        p.scheme.name(),
-                        p.n,
-                        p.from_bits,
-                        p.bits,
-                        Range(&p.ratio, 2)
-                    )
-                })
+                .map(|p| format!("{} {}", p.label(), Range(&p.ratio, 2)))
                 .collect();
             let _ = write!(rise, "; falls: {}", f.join(", "));
         }
@@ -685,7 +670,7 @@ impl Results {
             .into_iter()
             .enumerate()
         {
-            if let Some(ns) = self.ns(t, "ishikawa", 2) {
+            if let Some(ns) = self.row(t, "ishikawa", 2).map(|r| r.one_thread.median) {
                 series.push(Series {
                     points: vec![(x0, ns), (x1, ns)],
                     color: COLOURS[3 + i],

@@ -224,39 +224,34 @@ fn keep(probe: Option<&[Option<f64>]>, rounds: usize) -> Vec<bool> {
     let Some(m) = Stats::of(&values).map(|s| s.median) else {
         return all;
     };
-    let kept: Vec<bool> = p
-        .iter()
+    p.iter()
         .map(|v| v.is_some_and(|v| v <= m * (1.0 + PROBE_TOLERANCE)))
-        .collect();
-    kept
+        .collect()
 }
 
 impl Timings {
     /// Row `i`'s ns per unit over the kept rounds.
     pub fn stats(&self, i: usize) -> Stats {
-        let v: Vec<f64> = self.kept_values(i, |a| a);
-        Stats::of(&v).map_or(Stats::EMPTY, |s| Stats {
-            units: self.units[i],
-            ..s
-        })
+        self.over_kept(|r| self.ns[i][r])
+            .map_or(Stats::EMPTY, |s| Stats {
+                units: self.units[i],
+                ..s
+            })
     }
 
     /// `row a / row b`, sample by sample within each kept round both were sampled in.
     pub fn ratio(&self, a: usize, b: usize) -> Stats {
-        let v: Vec<f64> = (0..self.kept.len())
-            .filter(|&r| self.kept[r])
-            .filter_map(|r| Some(self.ns[a][r]? / self.ns[b][r]?))
-            .collect();
-        Stats::of(&v).unwrap_or(Stats::EMPTY)
+        self.over_kept(|r| Some(self.ns[a][r]? / self.ns[b][r]?))
+            .unwrap_or(Stats::EMPTY)
     }
 
-    fn kept_values(&self, i: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
-        self.ns[i]
-            .iter()
-            .zip(&self.kept)
-            .filter(|(_, k)| **k)
-            .filter_map(|(v, _)| v.map(&f))
-            .collect()
+    /// The statistics of `value(round)` over the kept rounds where it has one.
+    fn over_kept(&self, value: impl Fn(usize) -> Option<f64>) -> Option<Stats> {
+        let v: Vec<f64> = (0..self.kept.len())
+            .filter(|&r| self.kept[r])
+            .filter_map(value)
+            .collect();
+        Stats::of(&v)
     }
 
     /// Rounds in all, and rounds dropped for their probe.
