@@ -51,10 +51,109 @@ pub struct CommonStart {
 /// The coefficients in the type the series ran in. Each pixel evaluates them once, and in
 /// `Fx` that cost a sixth of a `1e14` render (1280×720); `f64` coefficients evaluate in `f64`,
 /// with the same roundings (`Fx` rounds as `f64` does) unless a partial sum is subnormal.
+/// `Fx` coefficients keep a copy over one power of two ([`Scaled`]) where they fit one.
 #[derive(Clone, Debug)]
 enum Coefs {
     F64([Cx<f64>; TERMS]),
-    Fx([Cx<Fx>; TERMS]),
+    Fx([Cx<Fx>; TERMS], Option<Scaled>),
+}
+
+/// `Fx` coefficients as `f64` mantissas over one power of two: `coef[i] = m[i]·2^e` for
+/// `i < len`, every non-zero part a normal `f64` (the largest in `[1, 2)`), and the terms from
+/// `len` on too small to change a bit of the sum for any `|s| ≤ 1` (in a deep view each
+/// coefficient is about `|δ|` times the one before, so `len` is 1 or 2). `Fx` operations
+/// round as `f64` ones do on the same values, and a power of two changes no rounding, so
+/// Horner's rule on the mantissas gives the bits it gives in `Fx` wherever no product falls
+/// below `f64`'s normal range ([`Scaled::horner`] checks each one). On 4e533 (1280×720) the
+/// pixels' `Fx` Horner was a twentieth of the render's instructions.
+#[derive(Clone, Debug)]
+struct Scaled {
+    m: [Cx<f64>; TERMS],
+    len: usize,
+    e: i32,
+}
+
+/// `v` as an `f64` if that is exact and `v` is zero or normal there.
+fn normal_f64(v: Fx) -> Option<f64> {
+    let f = v.to_f64();
+    (v.is_zero() || f.abs() >= f64::MIN_POSITIVE).then_some(f)
+}
+
+fn abs_fx(mut v: Fx) -> Fx {
+    v.abs_assign();
+    v
+}
+
+impl Scaled {
+    /// The fewest leading terms that hold every bit of the sum, over one power of two; `None`
+    /// where those have a non-zero part more than `2^1022` below their largest.
+    ///
+    /// Horner's rule forms `acc·s + coef[h]` with `|acc| ≤ u = Σ_{i>h} 2^{i−h}|coef[i]|₁` for
+    /// `|s|∞ ≤ 1` (`|z|₁ = |Re z| + |Im z|`); where both parts of `coef[h]` exceed `2⁶⁴u`,
+    /// each part of the product is more than 60 binades below them and the `Fx` sum returns
+    /// `coef[h]` itself, so the terms above `h` change nothing.
+    fn of(coef: &[Cx<Fx>; TERMS]) -> Option<Scaled> {
+        let margin = Fx::new(1.0, 64);
+        let absorbs = |h: usize| {
+            let mut u = Fx::ZERO;
+            for c in coef[h + 1..].iter().rev() {
+                u.add_assign(&abs_fx(c.re));
+                u.add_assign(&abs_fx(c.im));
+                u.mul2_assign();
+            }
+            u.mul_assign(&margin);
+            u.is_zero() || abs_fx(coef[h].re) > u && abs_fx(coef[h].im) > u
+        };
+        let len = (0..TERMS).find(|&h| absorbs(h))? + 1;
+        let kept = &coef[..len];
+        let parts = kept.iter().flat_map(|z| [z.re, z.im]);
+        let e = parts
+            .filter(|v| !v.is_zero())
+            .map(Fx::log2_floor)
+            .max()
+            .unwrap_or(0);
+        let down = Fx::new(1.0, e.checked_neg()?);
+        let mut ok = true;
+        let mut m = [Cx::new(0.0, 0.0); TERMS];
+        for (m, z) in m.iter_mut().zip(kept) {
+            let mut part = |mut v: Fx| {
+                v.mul_assign(&down);
+                let f = normal_f64(v);
+                ok &= f.is_some();
+                f.unwrap_or(0.0)
+            };
+            *m = Cx::new(part(z.re), part(z.im));
+        }
+        ok.then_some(Scaled { m, len, e })
+    }
+
+    /// [`horner`] in `Fx` at `s`, in `f64` on the mantissas; `None` where `|s|∞ > 1`, `s`
+    /// has a part below `f64`'s normal range, or a product of two non-zero values falls below
+    /// it (`Fx` would keep bits there that `f64` rounds away).
+    fn horner(&self, s: &Cx<Fx>) -> Option<Cx<Fx>> {
+        let s = Cx::new(normal_f64(s.re)?, normal_f64(s.im)?);
+        if s.re.abs() > 1.0 || s.im.abs() > 1.0 {
+            return None;
+        }
+        let mut acc = self.m[self.len - 1];
+        let mut lost = false;
+        for c in self.m[..self.len - 1].iter().rev() {
+            let pairs = [
+                (acc.re, s.re),
+                (acc.im, s.im),
+                (acc.re, s.im),
+                (acc.im, s.re),
+            ];
+            let p = pairs.map(|(a, b)| a * b);
+            for (p, (a, b)) in p.iter().zip(pairs) {
+                lost |= p.abs() < f64::MIN_POSITIVE && a != 0.0 && b != 0.0;
+            }
+            // (The order of `Cx::assign_mul` then `add_assign`.)
+            acc = Cx::new(p[0] - p[1] + c.re, p[2] + p[3] + c.im);
+        }
+        (!lost && acc.re.is_finite() && acc.im.is_finite())
+            .then(|| Cx::new(Fx::new(acc.re, self.e), Fx::new(acc.im, self.e)))
+    }
 }
 
 /// `Σ coef[i]·s^i` by Horner's rule.
@@ -82,7 +181,10 @@ impl CommonStart {
                 let d = horner(c, &Cx::new(s.re.to_f64(), s.im.to_f64()));
                 Cx::new(d.re.fx(), d.im.fx())
             }
-            Coefs::Fx(c) => horner(c, &s),
+            Coefs::Fx(c, scaled) => scaled
+                .as_ref()
+                .and_then(|sc| sc.horner(&s))
+                .unwrap_or_else(|| horner(c, &s)),
         }
     }
 }
@@ -99,7 +201,7 @@ impl CommonStart {
         s.im.mul_assign(&self.inv_t);
         let c: [Cx<Fx>; TERMS] = match &self.coef {
             Coefs::F64(c) => c.map(|z| Cx::new(Fx::from(z.re), Fx::from(z.im))),
-            Coefs::Fx(c) => *c,
+            Coefs::Fx(c, _) => *c,
         };
         let mut slope_coef = [Cx::new(Fx::ZERO, Fx::ZERO); TERMS];
         for i in 1..TERMS {
@@ -198,7 +300,7 @@ pub fn common_start<S: Scheme>(
         (k, m, Coefs::F64(c))
     } else {
         let (k, m, c) = series_run::<S, Fx>(params, orbit, b)?;
-        (k, m, Coefs::Fx(c))
+        (k, m, Coefs::Fx(c, Scaled::of(&c)))
     };
     Some(CommonStart {
         k,
@@ -534,7 +636,7 @@ mod tests {
             panic!("T = 1e-7 runs in f64")
         };
         let in_fx = CommonStart {
-            coef: Coefs::Fx(c.map(|z| Cx::new(Fx::from(z.re), Fx::from(z.im)))),
+            coef: Coefs::Fx(c.map(|z| Cx::new(Fx::from(z.re), Fx::from(z.im))), None),
             ..cs.clone()
         };
         let mut points = disc();
@@ -570,5 +672,101 @@ mod tests {
         };
         let cs = common_start::<Picard>(&p, &orbit, &b).expect("a start");
         assert_eq!((cs.k, cs.m), (1, 1));
+    }
+
+    /// `m·2^e` with `m` in `±[1, 2)` from a 64-bit state (an xorshift step).
+    fn random_fx(state: &mut u64, e_lo: i32, e_hi: i32) -> Fx {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        let m = 1.0 + (*state >> 12) as f64 / (1u64 << 52) as f64;
+        let sign = if *state & 1 == 1 { -1.0 } else { 1.0 };
+        let span = (e_hi - e_lo + 1) as u64;
+        Fx::new(sign * m, e_lo + ((*state >> 40) % span) as i32)
+    }
+
+    #[test]
+    fn scaled_coefficients_evaluate_as_in_fx() {
+        // Coefficients and points spread over wide binades, some parts zero: wherever the
+        // scaled form answers it must give Horner's bits in Fx, and it must answer the
+        // common case (parts within 2^±300 of each other, s of modest size).
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let (mut answered, mut cases) = (0, 0);
+        // Even rounds: parts anywhere in a window of `spread` binades; odd rounds: each term
+        // `step` binades below the one before, as in a deep view's series (terms 70 binades
+        // down are absorbed; a zero part keeps the next term, which 1500 binades down cannot
+        // be scaled with it).
+        let mut short = 0;
+        for round in 0..800 {
+            let spread = [40, 300, 700, 1100][round / 2 % 4];
+            let step = [0, 30, 70, 400, 1000, 1500][round / 2 % 6];
+            let base = -1800 + (round as i32 % 7) * 10;
+            let mut coef = [Cx::new(Fx::ZERO, Fx::ZERO); TERMS];
+            for (i, z) in coef.iter_mut().enumerate() {
+                let (hi, lo) = if round % 2 == 0 {
+                    (base, base - spread)
+                } else {
+                    let top = base - step * i as i32;
+                    (top, top - 3)
+                };
+                z.re = random_fx(&mut state, lo, hi);
+                z.im = if (i + round) % 5 == 0 {
+                    Fx::ZERO
+                } else {
+                    random_fx(&mut state, lo, hi)
+                };
+            }
+            let Some(sc) = Scaled::of(&coef) else {
+                assert!(
+                    if round % 2 == 0 { spread } else { step } > 1022,
+                    "round {round} must scale"
+                );
+                continue;
+            };
+            short += usize::from(sc.len < TERMS);
+            for i in 0..20 {
+                let lo = if i % 4 == 0 { -1040 } else { -30 };
+                let mut s = Cx::new(random_fx(&mut state, lo, -1), random_fx(&mut state, lo, -1));
+                if i % 7 == 0 {
+                    s.im = Fx::ZERO;
+                }
+                cases += 1;
+                let want = horner(&coef, &s);
+                if let Some(got) = sc.horner(&s) {
+                    answered += 1;
+                    assert_eq!(got.re.parts(), want.re.parts(), "round {round}, s {s:?}");
+                    assert_eq!(got.im.parts(), want.im.parts(), "round {round}, s {s:?}");
+                }
+            }
+        }
+        assert!(answered * 2 > cases, "answered {answered} of {cases}");
+        assert!(short > 100, "{short} rounds dropped absorbed terms");
+    }
+
+    #[test]
+    fn scaled_coefficients_refuse_what_f64_would_round_away() {
+        // Products of two non-zero parts below 2^-1022 (2^-600 · 2^-500, and the top term's
+        // s^k): Fx keeps their bits, f64 would make them subnormal.
+        let z = Cx::new(Fx::ZERO, Fx::ZERO);
+        let mut coef = [z; TERMS];
+        coef[0] = Cx::new(Fx::new(1.0, -1020), Fx::new(1.0, -1000));
+        coef[1] = Cx::new(Fx::new(1.5, -600), Fx::ZERO);
+        coef[TERMS - 1] = Cx::new(Fx::new(1.0, 0), Fx::ZERO);
+        let sc = Scaled::of(&coef).expect("every part within 2^1022 of the largest");
+        let s = Cx::new(Fx::new(1.25, -500), Fx::ZERO);
+        assert!(sc.horner(&s).is_none());
+        // (A part of `s` below f64's normal range is refused too.)
+        assert!(sc.horner(&Cx::new(Fx::new(1.0, -1030), Fx::ZERO)).is_none());
+        // A part more than 2^1022 below the largest has no scaled form.
+        coef[0] = Cx::new(Fx::new(1.0, -1030), Fx::ZERO);
+        assert!(Scaled::of(&coef).is_none());
+        // The start still evaluates, in Fx.
+        let cs = CommonStart {
+            k: 1,
+            m: 1,
+            coef: Coefs::Fx(coef, Scaled::of(&coef)),
+            inv_t: Fx::new(1.0, 0),
+        };
+        assert_eq!(cs.delta(&s).re.parts(), horner(&coef, &s).re.parts());
     }
 }
