@@ -737,7 +737,7 @@ pub(super) fn deep_row_lanes<'a, S: Scheme, L: Simd, const DE: bool>(
                 let (at, col) = (slot.at, slot.col);
                 write(
                     at,
-                    finish::<S>(p, &mut m64, row, col, &slot.px, e, &mut t, DE),
+                    finish::<S>(rc, &mut m64, row, col, &slot.px, e, &mut t, DE),
                 );
                 slots[i] = None;
             }

@@ -119,6 +119,8 @@ pub(super) struct RowCtx<'a> {
     /// has no such limit: Zhuoran's case).
     pub(super) min_f64: Vec<f64>,
     pub(super) min_fx: Vec<Fx>,
+    /// `ln d` of the step's degree `d`, for the smooth values (a logarithm per pixel less).
+    pub(super) ln_degree: f64,
 }
 
 /// Rebased deltas smaller than this fraction of the start's size are refused (see `RowCtx`).
@@ -150,6 +152,7 @@ impl<'a> RowCtx<'a> {
             crit_f64: p.shared.critical.clone(),
             min_fx: min_f64.iter().map(|v| Fx::from(*v)).collect(),
             min_f64,
+            ln_degree: (step_degree(&p.spec.params) as f64).ln(),
         }
     }
 }
@@ -509,7 +512,7 @@ pub(super) type Finished = (u32, f32, u64, [f32; 2]);
 /// MPFR after a glitch).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn finish<S: Scheme>(
-    p: &Prepared,
+    rc: &RowCtx,
     m64: &mut Machine<f64>,
     row: u32,
     col: u32,
@@ -518,7 +521,7 @@ pub(super) fn finish<S: Scheme>(
     t: &mut Tally,
     de: bool,
 ) -> Finished {
-    let ln_d = (step_degree(&p.spec.params) as f64).ln();
+    let (p, ln_d) = (rc.p, rc.ln_degree);
     t.steps += px.steps;
     t.bla_steps += px.bla_steps;
     t.bla_jumps += px.bla_jumps;
