@@ -52,6 +52,8 @@ pub struct CommonStart {
 /// `Fx` that cost a sixth of a `1e14` render (1280×720); `f64` coefficients evaluate in `f64`,
 /// with the same roundings (`Fx` rounds as `f64` does) unless a partial sum is subnormal.
 /// `Fx` coefficients keep a copy over one power of two ([`Scaled`]) where they fit one.
+// (One per render: its size does not matter, an indirection per pixel might.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 enum Coefs {
     F64([Cx<f64>; TERMS]),
