@@ -140,18 +140,16 @@ impl Scaled {
         let mut acc = self.m[self.len - 1];
         let mut lost = false;
         for c in self.m[..self.len - 1].iter().rev() {
-            let pairs = [
+            // (The step's own products, which the optimiser computes once.)
+            for (a, b) in [
                 (acc.re, s.re),
                 (acc.im, s.im),
                 (acc.re, s.im),
                 (acc.im, s.re),
-            ];
-            let p = pairs.map(|(a, b)| a * b);
-            for (p, (a, b)) in p.iter().zip(pairs) {
-                lost |= p.abs() < f64::MIN_POSITIVE && a != 0.0 && b != 0.0;
+            ] {
+                lost |= (a * b).abs() < f64::MIN_POSITIVE && a != 0.0 && b != 0.0;
             }
-            // (The order of `Cx::assign_mul` then `add_assign`.)
-            acc = Cx::new(p[0] - p[1] + c.re, p[2] + p[3] + c.im);
+            horner_step(&mut acc, &s, c);
         }
         (!lost && acc.re.is_finite() && acc.im.is_finite())
             .then(|| Cx::new(Fx::new(acc.re, self.e), Fx::new(acc.im, self.e)))
@@ -162,11 +160,18 @@ impl Scaled {
 fn horner<R: Coef>(coef: &[Cx<R>; TERMS], s: &Cx<R>) -> Cx<R> {
     let mut acc = coef[TERMS - 1];
     for c in coef[..TERMS - 1].iter().rev() {
-        let prev = acc;
-        acc.assign_mul(&prev, s);
-        acc.add_assign(c);
+        horner_step(&mut acc, s, c);
     }
     acc
+}
+
+/// `acc ← acc·s + c`: Horner's step, the same operations in every type (so that
+/// [`Scaled::horner`] rounds as [`horner`] in `Fx` does).
+#[inline(always)]
+fn horner_step<R: Coef>(acc: &mut Cx<R>, s: &Cx<R>, c: &Cx<R>) {
+    let prev = *acc;
+    acc.assign_mul(&prev, s);
+    acc.add_assign(c);
 }
 
 impl CommonStart {
